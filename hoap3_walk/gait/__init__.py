@@ -1,0 +1,1 @@
+"""The walking gait generator of the paper's §III: curves, parameters, phases, on-the-fly adjustment."""

@@ -1,0 +1,1 @@
+"""HOAP-3 model: URDF kinematic tree, forward kinematics, whole-body CoM, joint table, encoders."""

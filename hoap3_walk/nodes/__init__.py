@@ -1,0 +1,1 @@
+"""ROS 2 nodes, one per file; each module has a Node subclass and the standard `main()`."""

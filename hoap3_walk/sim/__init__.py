@@ -1,0 +1,1 @@
+"""The pybullet world: robot, sensors, obstacles, ground truth."""
