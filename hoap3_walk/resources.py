@@ -9,8 +9,11 @@ _SOURCE_ROOT = Path(__file__).resolve().parents[1]
 
 
 def share_directory() -> Path:
-    """The folder holding `urdf/` and `config/`: the source tree when running from it, else the
-    installed `share/hoap3_walk` found through the ament index."""
+    """The folder holding `urdf/` and `config/`.
+
+    That is the source tree when running from it, else the installed `share/hoap3_walk` found
+    through the ament index.
+    """
     if (_SOURCE_ROOT / "urdf" / "hoap3.urdf").is_file() and (_SOURCE_ROOT / "package.xml").is_file():
         return _SOURCE_ROOT
     from ament_index_python.packages import get_package_share_directory
