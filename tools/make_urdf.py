@@ -32,6 +32,9 @@ VELOCITY_LIMIT = 5.0  # E: rad/s, the HOAP-2 Webots model value
 FSR_SITES = {"front_outer": (0.0555, 0.0285), "front_inner": (0.0555, -0.0185),
              "back_outer": (-0.0275, 0.0285), "back_inner": (-0.0275, -0.0185)}
 FSR_PAD_RADIUS = 0.004  # E: the pads are what touches the floor; each reads the force at its site
+# E: a compliant pad (0.2 mm under a quarter of the body weight, about critically damped) stops the
+# contact chatter that rigid point contacts show in pybullet, which would swamp the CoP signal.
+PAD_STIFFNESS, PAD_DAMPING = 1e5, 1000.0  # N/m, N*s/m
 FOOT_PLATE = (0.108, 0.073, 0.006)  # S: 108 x 73 mm (thickness 10 mm; 6 mm here so the pads protrude)
 FOOT_CENTRE = (0.014, 0.005)  # S/D: 14 mm forward, 5 mm outward of the ankle
 PLATE_LIFT = 0.0045  # E: the plate's underside sits this far above the floor when the pads touch it
@@ -115,7 +118,8 @@ class Urdf:
         if friction is not None:
             # pybullet reads contact parameters from this extension element.
             xml.append(f'    <contact><lateral_friction value="{friction}"/><rolling_friction value="0.0"/>'
-                       '<spinning_friction value="0.001"/></contact>')
+                       f'<spinning_friction value="0.001"/><stiffness value="{PAD_STIFFNESS:g}"/>'
+                       f'<damping value="{PAD_DAMPING:g}"/></contact>')
         xml.append("  </link>")
         self.parts.append("\n".join(xml))
 
