@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 PACKAGE = "hoap3_walk"
@@ -16,6 +17,9 @@ def share_directory() -> Path:
     """
     if (_SOURCE_ROOT / "urdf" / "hoap3.urdf").is_file() and (_SOURCE_ROOT / "package.xml").is_file():
         return _SOURCE_ROOT
+    installed = Path(sys.prefix) / "share" / PACKAGE  # a venv install, even without AMENT_PREFIX_PATH set
+    if (installed / "package.xml").is_file():
+        return installed
     from ament_index_python.packages import get_package_share_directory
 
     return Path(get_package_share_directory(PACKAGE))

@@ -1,5 +1,6 @@
-"""The simulated HOAP-3 in pybullet: motors under position control, encoders, IMU, foot pressure
-sensors, and the tracking system's ground truth (the paper's §VI).
+"""The simulated HOAP-3 in pybullet: motors, encoders, IMU, foot pressure sensors, ground truth.
+
+Motors run under position control, and the tracking system of the paper's §VI gives the ground truth.
 
 Time advances only through `step()`, one physics step (default 1 ms, the motor boards' frame) at a
 time, so the simulation is deterministic and as fast as the machine allows; pacing against the wall
@@ -45,7 +46,7 @@ class SimConfig:
     seed: int = 0
     position_gain: float = 0.6  # pybullet position-control gain (Kp of the motor boards' local PD)
     velocity_gain: float = 1.0
-    solver_iterations: int = 30
+    solver_iterations: int = 10  # with the compliant pads, 10 iterations stand as still as 30
 
 
 def stance_angles(knee: float = math.radians(40.0)) -> np.ndarray:
@@ -110,8 +111,11 @@ class HoapSim:
     def _build_world(self) -> None:
         self._call(pybullet.resetSimulation)
         self._call(pybullet.setGravity, 0, 0, -GRAVITY)
+        # Pyramid friction: pybullet's cone friction makes the standing CoP chatter by centimetres. A 2 mm
+        # contact threshold keeps the raised foot plate out of the solver until it is about to touch.
         self._call(pybullet.setPhysicsEngineParameter, fixedTimeStep=self.config.physics_dt,
-                   numSolverIterations=self.config.solver_iterations, numSubSteps=0)
+                   numSolverIterations=self.config.solver_iterations, numSubSteps=0, enableConeFriction=0,
+                   contactBreakingThreshold=0.002)
         plane = self._call(pybullet.createCollisionShape, pybullet.GEOM_PLANE)
         self.ground = self._call(pybullet.createMultiBody, 0, plane)
         self._call(pybullet.changeDynamics, self.ground, -1, lateralFriction=SOLE_FRICTION)

@@ -1,0 +1,23 @@
+"""Centre of pressure from the foot pressure sensors."""
+
+from __future__ import annotations
+
+import numpy as np
+
+MIN_LOAD = 1.0  # N: below this total force a foot (or the robot) is taken as not touching the floor
+
+
+def centre_of_pressure(forces: np.ndarray, sites: np.ndarray, min_load: float = MIN_LOAD) -> np.ndarray | None:
+    """Force-weighted mean of the sensor sites (m), or None when the total force is below `min_load` (N).
+
+    `forces` has one normal force (N) per sensor, `sites` one row (x, y[, z]) per sensor in any frame;
+    the CoP comes out in that frame.
+    """
+    forces = np.asarray(forces, dtype=float)
+    sites = np.asarray(sites, dtype=float)
+    if forces.shape[0] != sites.shape[0]:
+        raise ValueError(f"{forces.shape[0]} forces for {sites.shape[0]} sensor sites")
+    total = float(np.sum(forces))
+    if not np.isfinite(total) or total < min_load:
+        return None
+    return forces @ sites / total

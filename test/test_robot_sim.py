@@ -1,0 +1,183 @@
+"""robot_sim over real DDS: topics and rates, standing, foot pressure, CoP, reset, bad commands."""
+
+import math
+import threading
+
+import numpy as np
+import pytest
+from conftest import wait_until
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray, String
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from hoap3_walk.balance.cop import centre_of_pressure
+from hoap3_walk.model.joints import JOINT_NAMES
+from hoap3_walk.model.kinematics import RobotModel
+from hoap3_walk.resources import urdf_path
+from hoap3_walk.sim.robot import FSR_LINKS, stance_angles
+
+pytestmark = pytest.mark.ros
+MASS = RobotModel.from_urdf(urdf_path()).total_mass
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class Recorder:
+    """Collects messages of several topics, each with the simulated time it arrived at."""
+
+    def __init__(self, node):
+        self.node = node
+        self.lock = threading.Lock()
+        self.messages = {}
+
+    def listen(self, msg_type, topic, qos=200):
+        self.messages[topic] = []
+
+        def keep(msg):
+            with self.lock:
+                self.messages[topic].append((self.node.get_clock().now().nanoseconds * 1e-9, msg))
+
+        self.node.create_subscription(msg_type, topic, keep, qos)
+
+    def get(self, topic):
+        with self.lock:
+            return list(self.messages[topic])
+
+    def sim_time(self):
+        clock = self.get("/clock")
+        return clock[-1][1].clock.sec + clock[-1][1].clock.nanosec * 1e-9 if clock else 0.0
+
+
+@pytest.fixture
+def sim(start_node, listener):
+    process = start_node("robot_sim", "world_file:=none", "realtime_factor:=1.0")
+    node = listener("sim_listener")
+    recorder = Recorder(node)
+    recorder.listen(Clock, "/clock", 100)
+    recorder.listen(JointState, "joint_states")
+    recorder.listen(Imu, "imu/data_raw")
+    recorder.listen(Float64MultiArray, "foot_pressure")
+    recorder.listen(WrenchStamped, "l_foot/wrench")
+    recorder.listen(WrenchStamped, "r_foot/wrench")
+    recorder.listen(PoseStamped, "tracking/robot_pose")
+    recorder.listen(String, "robot_description", LATCHED)
+    assert wait_until(lambda: recorder.sim_time() > 0.2, 60), process.output
+    return process, node, recorder
+
+
+def stamp_seconds(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def test_every_topic_arrives_at_its_rate_with_sane_contents(sim):
+    _, _, recorder = sim
+    start = recorder.sim_time()
+    assert wait_until(lambda: recorder.sim_time() > start + 2.0, 60)
+    window = (start + 0.5, start + 1.5)  # one simulated second, well inside what has arrived
+    for topic, rate in [("joint_states", 100), ("imu/data_raw", 100), ("l_foot/wrench", 100), ("r_foot/wrench", 100),
+                        ("tracking/robot_pose", 100)]:
+        stamps = np.array([stamp_seconds(m) for _, m in recorder.get(topic)])
+        stamps = stamps[(window[0] <= stamps) & (stamps < window[1])]
+        # The node's rate from its stamps (robust to the odd sample this busy test process misses) ...
+        assert np.median(np.diff(stamps)) == pytest.approx(1.0 / rate, rel=0.01), topic
+        # ... and nearly all of them arrived.
+        assert len(stamps) >= 0.9 * rate, topic
+    # foot_pressure has no header: count arrivals (in simulated time) over a longer window
+    assert wait_until(lambda: recorder.sim_time() > start + 4.0, 60)
+    arrivals = [t for t, _ in recorder.get("foot_pressure")]
+    assert sum(start + 0.5 <= t < start + 3.5 for t in arrivals) == pytest.approx(300, rel=0.05)
+    joints = recorder.get("joint_states")[-1][1]
+    assert list(joints.name) == list(JOINT_NAMES)
+    assert np.allclose(joints.position, stance_angles(), atol=math.radians(2))
+    imu = recorder.get("imu/data_raw")[-1][1]
+    assert imu.header.frame_id == "imu_link" and imu.orientation_covariance[0] == -1.0
+    accel = np.array([imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z])
+    assert np.linalg.norm(accel) == pytest.approx(9.81, abs=0.3) and accel[2] > 9.5
+    wrench = recorder.get("l_foot/wrench")[-1][1]
+    assert wrench.header.frame_id == "l_sole" and wrench.wrench.force.z > 0.2 * MASS * 9.81
+    pose = recorder.get("tracking/robot_pose")[-1][1]
+    assert pose.header.frame_id == "map" and 0.2 < pose.pose.position.z < 0.26
+    description = recorder.get("robot_description")
+    assert description and "<robot" in description[-1][1].data
+
+
+def test_robot_stands_ten_simulated_seconds_with_fsr_weight_and_cop_in_support(sim):
+    _, _, recorder = sim
+    start = recorder.sim_time()
+    assert wait_until(lambda: recorder.sim_time() > start + 10.0, 120)
+    heights = [m.pose.position.z for _, m in recorder.get("tracking/robot_pose")]
+    assert min(heights) > 0.2, "the robot fell"
+    model = RobotModel.from_urdf(urdf_path())
+    joints = recorder.get("joint_states")[-1][1]
+    poses = model.link_poses(dict(zip(joints.name, joints.position, strict=True)))
+    sites = np.array([poses[name][:2, 3] for name in FSR_LINKS])
+    for _, msg in recorder.get("foot_pressure")[-200:]:
+        forces = np.array(msg.data)
+        assert forces.shape == (8,)
+        assert forces.sum() == pytest.approx(MASS * 9.81, rel=0.02)
+        cop = centre_of_pressure(forces, sites)
+        # inside the support polygon: the rectangle spanned by the eight pads under the two feet
+        assert sites[:, 0].min() < cop[0] < sites[:, 0].max() and sites[:, 1].min() < cop[1] < sites[:, 1].max()
+
+
+def command(positions, ticks=10):
+    msg = JointTrajectory(joint_names=list(JOINT_NAMES))
+    msg.points = [JointTrajectoryPoint(positions=list(map(float, positions))) for _ in range(ticks)]
+    return msg
+
+
+def test_bad_commands_are_refused_with_a_reason_and_the_simulation_keeps_running(sim):
+    process, node, recorder = sim
+    publisher = node.create_publisher(JointTrajectory, "joint_commands", 10)
+    assert wait_until(lambda: publisher.get_subscription_count() > 0, 30)
+    short = JointTrajectory(joint_names=list(JOINT_NAMES[:20]), points=[JointTrajectoryPoint(positions=[0.0] * 20)])
+    publisher.publish(short)
+    nan = stance_angles()
+    nan[3] = math.nan
+    publisher.publish(command(nan))
+    wrong_length = JointTrajectory(joint_names=list(JOINT_NAMES), points=[JointTrajectoryPoint(positions=[0.0] * 5)])
+    publisher.publish(wrong_length)
+    assert process.wait_for_output("need the 21 joints", 20), process.output
+    assert process.wait_for_output("NaN or infinite", 20)
+    assert process.wait_for_output("has 5 positions", 20)
+    beyond = stance_angles()
+    beyond[JOINT_NAMES.index("r_knee")] = 10.0  # far past the 129 degree limit: clamped, documented
+    publisher.publish(command(beyond))
+    assert process.wait_for_output("clamped", 20)
+    publisher.publish(command(stance_angles()))
+    start = recorder.sim_time()
+    assert wait_until(lambda: recorder.sim_time() > start + 1.0, 30), "the simulation stopped"
+    assert process.process.poll() is None
+
+
+def test_reset_stands_a_fallen_robot_up_again(sim):
+    _, node, recorder = sim
+    publisher = node.create_publisher(JointTrajectory, "joint_commands", 10)
+    assert wait_until(lambda: publisher.get_subscription_count() > 0, 30)
+    lean = stance_angles()
+    for side in ("l", "r"):
+        lean[JOINT_NAMES.index(f"{side}_ankle_pitch")] = math.radians(45)  # tips the robot backwards
+    publisher.publish(command(lean, ticks=200))
+
+    def height():
+        poses = recorder.get("tracking/robot_pose")
+        return poses[-1][1].pose.position.z if poses else 1.0
+
+    assert wait_until(lambda: height() < 0.15, 60), "the robot should have fallen"
+    client = node.create_client(Trigger, "reset")
+    assert client.wait_for_service(timeout_sec=30)
+    future = client.call_async(Trigger.Request())
+    assert wait_until(future.done, 30) and future.result().success
+    start = recorder.sim_time()
+    assert wait_until(lambda: recorder.sim_time() > start + 2.0, 60)
+    pose = recorder.get("tracking/robot_pose")[-1][1].pose
+    assert pose.position.z > 0.2 and abs(pose.position.x) < 0.02 and abs(pose.position.y) < 0.02
+
+
+def test_missing_urdf_is_a_clear_start_up_error(start_node):
+    process = start_node("robot_sim", "urdf_file:=/nonexistent/hoap3.urdf", "world_file:=none")
+    assert process.process.wait(60) == 1
+    assert "/nonexistent/hoap3.urdf: no such URDF file" in process.output
