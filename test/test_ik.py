@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 
 from hoap3_walk.ik import (
@@ -176,7 +176,7 @@ def test_fk_ik_fk_round_trip(sample):
         np.testing.assert_allclose(q, q_true, rtol=0, atol=1e-9)
     batch = solve_legs(side, target[None])
     assert batch.ok[0] and batch.kind[0] == 0
-    np.testing.assert_allclose(batch.q[0], q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(batch.q[0], q, rtol=0, atol=1e-9)  # math vs numpy trig, amplified near the straight knee
 
 
 def test_many_random_configurations_round_trip_in_batch():
@@ -301,6 +301,7 @@ def test_limit_violations_are_reported_never_solved(sample):
     target = leg_fk(side, q_true)
     result = solve_leg(side, target)
     batch = solve_legs(side, target[None])
+    event("all inside" if not outside.any() else f"{outside.sum()} outside")
     if not outside.any():
         check_solution(side, target, result)
         assert batch.ok[0]
@@ -329,14 +330,20 @@ def random_rotation(draw) -> np.ndarray:
 
 @st.composite
 def arbitrary_target(draw):
+    """Random poses near the leg: anywhere, or around the FK of angles near and beyond the limits."""
     side = draw(SIDE)
-    rotation = random_rotation(draw)
-    if draw(st.booleans()):  # near the usual workspace: foot roughly level below the hip
-        angles = [draw(st.floats(-0.6, 0.6)) for _ in range(3)]
-        rotation = rot_z(angles[0]) @ rot_x(angles[1]) @ rot_y(angles[2])
-    offset = np.array([draw(st.floats(-0.2, 0.2)), draw(st.floats(-0.2, 0.2)), draw(st.floats(-0.32, 0.05))])
-    position = hip(side) + offset
-    return side, pose(rotation, position)
+    if draw(st.booleans()):
+        position = hip(side) + np.array([draw(st.floats(-0.2, 0.2)), draw(st.floats(-0.2, 0.2)),
+                                         draw(st.floats(-0.32, 0.05))])
+        return side, pose(random_rotation(draw), position)
+    ik = leg_ik(side)
+    q = np.array([draw(st.floats(lo - 0.3, hi + 0.3)) for lo, hi in zip(ik.lower, ik.upper, strict=True)])
+    target = leg_fk(side, q)
+    # A small rigid perturbation moves targets across the reach and limit boundaries.
+    angles = [draw(st.floats(-0.1, 0.1)) for _ in range(3)]
+    target[:3, :3] = rot_z(angles[0]) @ rot_x(angles[1]) @ rot_y(angles[2]) @ target[:3, :3]
+    target[:3, 3] += [draw(st.floats(-0.01, 0.01)) for _ in range(3)]
+    return side, target
 
 
 @settings(max_examples=500, deadline=None)
@@ -349,9 +356,10 @@ def test_any_target_is_solved_correctly_or_reported(sample):
     batch = solve_legs(side, target[None])
     assert bool(batch.ok[0]) == result.ok
     d = ankle_distance(side, target)
+    event("solved" if result.ok else result.kind.name)
     if result.ok:
         check_solution(side, target, result)
-        np.testing.assert_allclose(batch.q[0], result.q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(batch.q[0], result.q, rtol=0, atol=1e-9)
     elif result.kind is FailureKind.OUT_OF_REACH:
         assert batch.kind[0] == FailureKind.OUT_OF_REACH
         d_min = math.sqrt(2 * THIGH**2 * (1 + math.cos(ik.upper[3])))
@@ -368,6 +376,19 @@ def test_any_target_is_solved_correctly_or_reported(sample):
         for v in result.violations:
             i = ik.joint_names.index(v.joint)
             assert q[i] == v.value and not ik.lower[i] <= v.value <= ik.upper[i]
+
+
+@pytest.mark.parametrize("side", ["l", "r"])
+def test_hip_roll_at_ninety_degrees_is_a_limit_failure_with_consistent_angles(side):
+    # Foot z along base y: the hip roll must be ±90 deg, where the hip yaw axis lines up with the pitch axis.
+    sign = 1.0 if side == "l" else -1.0
+    target = pose(np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0]]) if side == "l" else
+                  np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]]), hip(side) + np.array([0, sign * 0.125, 0]))
+    for result in (solve_leg(side, target), solve_legs(side, target[None]).result(0)):
+        assert result.kind is FailureKind.JOINT_LIMIT
+        assert result.joint == f"{side}_hip_roll" and abs(result.value) == pytest.approx(math.pi / 2)
+        pos, rot = pose_err(leg_fk(side, np.array(result.q_beyond_limits)), target)
+        assert pos <= POS_TOL and rot <= ROT_TOL
 
 
 def test_batch_mixes_solved_and_failed_rows():

@@ -297,7 +297,7 @@ class LegIk:
     def _branch(self, rot: tuple[float, ...], vx: float, vy: float, vz: float, knee: float, k_lo: float,
                 k_hi: float, ankle_branch: float, hip_branch: float) -> tuple[list[float], float]:
         """One branch: the six angles (clamped onto limits within LIMIT_TOL) and the worst excess (rad)."""
-        _, r01, r02, _, r11, r12, r20, r21, r22 = rot
+        r00, r01, r02, r10, r11, r12, _, r21, r22 = rot
         if math.hypot(vy, vz) < SINGULAR_TOL:
             ankle_roll = 0.0 if ankle_branch > 0 else math.pi
         else:
@@ -307,17 +307,20 @@ class LegIk:
         beta = math.atan2(vx, wz)
         alpha = self._alpha(knee)
         ankle_pitch = math.remainder(alpha - beta - knee, _TWO_PI)
-        # Hip: Rz Rx Ry(pitch) = R Rx(-ankle_roll) Ry(beta - alpha). Its column 1 gives yaw and roll.
+        # Hip: M = Rz Rx Ry(pitch) = R Rx(-ankle_roll) Ry(beta - alpha). Its column 1, (-sy cr, cy cr, sr),
+        # gives yaw and roll; pitch comes from row 0 of Rz(-yaw) M = Rx(roll) Ry(pitch), consistent with
+        # that yaw even where cos(roll) = 0 leaves the yaw free (taken as 0 there).
         n01, n11, n21 = ca * r01 - sa * r02, ca * r11 - sa * r12, ca * r21 - sa * r22
-        n2z = sa * r21 + ca * r22
+        n2x, n2y = sa * r01 + ca * r02, sa * r11 + ca * r12
         phi = beta - alpha
         cp, sp = math.cos(phi), math.sin(phi)
-        m20, m22 = cp * r20 - sp * n2z, sp * r20 + cp * n2z
+        m00, m10 = cp * r00 - sp * n2x, cp * r10 - sp * n2y
+        m02, m12 = sp * r00 + cp * n2x, sp * r10 + cp * n2y
         cr = math.hypot(n01, n11)
-        if hip_branch > 0:
-            hip_roll, hip_yaw, hip_pitch = math.atan2(n21, cr), math.atan2(-n01, n11), math.atan2(-m20, m22)
-        else:
-            hip_roll, hip_yaw, hip_pitch = math.atan2(n21, -cr), math.atan2(n01, -n11), math.atan2(m20, -m22)
+        hip_roll = math.atan2(n21, hip_branch * cr)
+        hip_yaw = math.atan2(-hip_branch * n01, hip_branch * n11) if cr >= SINGULAR_TOL else 0.0
+        cy, sy = math.cos(hip_yaw), math.sin(hip_yaw)
+        hip_pitch = math.atan2(cy * m02 + sy * m12, cy * m00 + sy * m10)
         # Within the knee interval, hip pitch moves by -g and ankle pitch by g - 1 per unit of knee.
         lower, upper = self.lower, self.upper
         g = self._slope(knee)
@@ -401,19 +404,20 @@ class LegIk:
             wz = vy * sa + vz * ca
             beta = np.arctan2(vx, wz)
             ankle_pitch = np.remainder(alpha0 - beta - knee0 + math.pi, _TWO_PI) - math.pi
-            r1, r2 = rot[:, :, 1], rot[:, :, 2]
+            r0, r1, r2 = rot[:, :, 0], rot[:, :, 1], rot[:, :, 2]
             n0 = ca * r1[:, 0] - sa * r2[:, 0]
             n1 = ca * r1[:, 1] - sa * r2[:, 1]
             n2 = ca * r1[:, 2] - sa * r2[:, 2]
-            n2z = sa * r1[:, 2] + ca * r2[:, 2]
+            n2x, n2y = sa * r1[:, 0] + ca * r2[:, 0], sa * r1[:, 1] + ca * r2[:, 1]
             phi = beta - alpha0
             cp, sp = np.cos(phi), np.sin(phi)
-            r20 = rot[:, 2, 0]
-            m20, m22 = cp * r20 - sp * n2z, sp * r20 + cp * n2z
-            cr = np.hypot(n0, n1) * hip_branch
-            hip_roll = np.arctan2(n2, cr)
-            hip_yaw = np.arctan2(-n0 * hip_branch, n1 * hip_branch)
-            hip_pitch = np.arctan2(-m20 * hip_branch, m22 * hip_branch)
+            m00, m10 = cp * r0[:, 0] - sp * n2x, cp * r0[:, 1] - sp * n2y
+            m02, m12 = sp * r0[:, 0] + cp * n2x, sp * r0[:, 1] + cp * n2y
+            cr = np.hypot(n0, n1)
+            hip_roll = np.arctan2(n2, cr * hip_branch)
+            hip_yaw = np.where(cr >= SINGULAR_TOL, np.arctan2(-n0 * hip_branch, n1 * hip_branch), 0.0)
+            cy, sy = np.cos(hip_yaw), np.sin(hip_yaw)
+            hip_pitch = np.arctan2(cy * m02 + sy * m12, cy * m00 + sy * m10)
             lo, hi = k_lo - knee0, k_hi - knee0
             for x0, s, x_lo, x_hi in ((hip_pitch, -g, lower[2], upper[2]), (ankle_pitch, g - 1.0, lower[4], upper[4])):
                 safe = np.where(s == 0.0, 1.0, s)
