@@ -117,3 +117,22 @@ def test_malformed_urdf_is_refused_with_the_problem_named(text, problem):
 def test_missing_urdf_file_names_the_file(tmp_path):
     with pytest.raises(UrdfError, match=r"nothere\.urdf: no such URDF file"):
         load_urdf(tmp_path / "nothere.urdf")
+
+
+def test_leg_com_model_matches_the_full_tree(model):
+    from hoap3_walk.model.com import LegComModel
+    from hoap3_walk.model.joints import LEG_INDICES
+    from hoap3_walk.sim.robot import stance_angles
+
+    rest = stance_angles()
+    fast = LegComModel(model, rest)
+    rng = np.random.default_rng(3)
+    table = joint_table(urdf_path())
+    for _ in range(200):
+        q = rest.copy()
+        for side in ("l", "r"):
+            for i in LEG_INDICES[side]:
+                q[i] = rng.uniform(table[i].lower, table[i].upper)
+        expected = model.centre_of_mass(dict(zip(JOINT_NAMES, q, strict=True)))
+        got = fast.com_in_base(q[LEG_INDICES["l"]], q[LEG_INDICES["r"]])
+        assert np.allclose(got, expected, atol=1e-9)
