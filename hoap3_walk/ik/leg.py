@@ -2,7 +2,7 @@
 
 The leg (see `geometry`) is hip yaw, roll and pitch about one point, a knee, and ankle pitch and roll
 about one point. Given the sole pose T in base_link the solution follows from geometry alone, with no
-iteration (the decoupling of Kajita et al., "Introduction to Humanoid Robotics", §2.5):
+iteration (the usual decoupling at the ankle, as in Kajita et al., "Introduction to Humanoid Robotics", ch. 2):
 
 1. ankle centre  a = p + R (0, 0, sole); the hip seen from the foot  v = Rᵀ (hip − a), |v| = D;
 2. knee from D by the law of cosines, written with the half-angle tangent so that it stays exact at
@@ -23,7 +23,8 @@ Ill-conditioned spots, handled so that a reachable target always solves, with no
   within REACH_TOL gets knee = 0 exactly rather than rounding noise of 1e-8 rad;
 - the hip centre on the ankle roll axis (|v_y, v_z| < `SINGULAR_TOL`): the ankle roll is then free
   and is set to 0, the hip takes the rest of the rotation;
-- the hip roll at ±π/2 (the hip yaw axis singular) lies outside the roll limits, so it is a limit failure.
+- the hip roll at ±π/2 (hip yaw and pitch axes aligned) lies outside the roll limits, so it is a limit
+  failure; the yaw is taken as 0 there so that the failure's angles still reach the target.
 """
 
 from __future__ import annotations
