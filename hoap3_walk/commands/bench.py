@@ -15,6 +15,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", metavar="OUT", help="write the result object to this file")
     parser.add_argument("--list", action="store_true", help="print the benchmark names and exit")
     parser.add_argument("--quick", action="store_true", help="a smaller run, for smoke tests")
+    for name in bench.names():  # each benchmark's own options, if it has any
+        module = importlib.import_module(f"hoap3_walk.bench.{name}")
+        if hasattr(module, "add_arguments"):
+            module.add_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
