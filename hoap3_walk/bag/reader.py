@@ -121,8 +121,8 @@ class BagReader:
             raise TruncatedBagError(
                 f"{self.path}: truncated at byte {self.data_end} of {self.size}: the file has no footer "
                 f"(was the recorder killed?); {self.message_count} messages in complete chunks, "
-                f"{(self.end_time - self.start_time) / 1e9:.1f} s, can be recovered (allow truncated files "
-                f"to read them)", self.message_count)
+                f"{(self.end_time - self.start_time) / 1e9:.1f} s, can be recovered (allow_truncated, "
+                f"`hoap3-walk play --allow-truncated`)", self.message_count)
 
     # -- validation -----------------------------------------------------------------------------
     def _open(self) -> IO[bytes]:
