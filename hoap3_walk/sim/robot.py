@@ -174,10 +174,14 @@ class HoapSim:
         self.obstacles.append(body)
         return body
 
-    def reset(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0, q: np.ndarray | None = None) -> None:
-        """Stand the robot at (x, y, yaw) on the floor in posture `q` (default: the stance), at rest."""
+    def reset(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0, q: np.ndarray | None = None,
+              height: float | None = None) -> None:
+        """Stand the robot at (x, y, yaw) on the floor in posture `q` (default: the stance), at rest.
+
+        `height` (m) is base_link's height for `q` (default: that of the stance).
+        """
         q = stance_angles() if q is None else np.asarray(q, dtype=float)
-        height = stance_base_height()
+        height = stance_base_height() if height is None else height
         for joint_id, value in zip(self.joint_ids, q, strict=True):
             self._call(pybullet.resetJointState, self.robot, joint_id, float(value), 0.0)
         base = np.eye(4)

@@ -1,0 +1,78 @@
+"""Footsteps: which foot goes where, the nominal next step of a velocity-driven gait, foot overlap."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import shapely
+
+from hoap3_walk.gait.parameters import GaitParameters
+from hoap3_walk.gait.planar import Pose2D
+
+FOOT_LENGTH, FOOT_WIDTH = 0.108, 0.073  # m, the HOAP-3 foot plate (hoap3_facts.md)
+FOOT_CENTRE = (0.014, 0.005)  # m, plate centre from the sole frame: forward, outward
+MIN_FOOT_GAP = 0.008  # m: the swing foot keeps this far from the support foot
+
+
+def side_sign(side: str) -> float:
+    """+1 for the left foot, -1 for the right (the direction of 'outward' in y)."""
+    if side not in ("l", "r"):
+        raise ValueError(f"side must be 'l' or 'r', not {side!r}")
+    return 1.0 if side == "l" else -1.0
+
+
+def other(side: str) -> str:
+    """The other foot."""
+    return "r" if side == "l" else "l"
+
+
+@dataclass(frozen=True)
+class Footstep:
+    """A foot placement: the sole frame (`l_sole` or `r_sole`) on the floor, in the world."""
+
+    side: str
+    pose: Pose2D
+
+
+def foot_centre(side: str, sole: Pose2D) -> Pose2D:
+    """The centre of the foot plate of a sole pose (where the CoM projection goes in single support)."""
+    return sole.compose(Pose2D(FOOT_CENTRE[0], side_sign(side) * FOOT_CENTRE[1], 0.0))
+
+
+def footprint(side: str, sole: Pose2D, margin: float = 0.0) -> shapely.Polygon:
+    """The foot plate's outline on the floor, grown by `margin` (m)."""
+    centre = foot_centre(side, sole)
+    half_x, half_y = FOOT_LENGTH / 2 + margin, FOOT_WIDTH / 2 + margin
+    corners = [centre.compose(Pose2D(sx * half_x, sy * half_y, 0.0)) for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+    return shapely.Polygon([(c.x, c.y) for c in corners])
+
+
+def feet_overlap(left: Pose2D, right: Pose2D, gap: float = MIN_FOOT_GAP) -> bool:
+    """True when the two foot plates come closer than `gap` (m)."""
+    return footprint("l", left, gap / 2).intersects(footprint("r", right, gap / 2))
+
+
+def nominal_step(support_side: str, support: Pose2D, params: GaitParameters, fraction: float = 1.0) -> Footstep:
+    """Where the swing foot lands for the parameters, scaled by `fraction` of the displacement.
+
+    The swing foot lands `step_length` ahead of the support foot at the nominal width. It takes the
+    lateral step and the turn only when they point to its own side (it opens), otherwise it closes
+    to the nominal width and parallel, so a pair of steps moves `lateral_step` and turns `turn_angle`.
+    """
+    swing = other(support_side)
+    sign = side_sign(swing)
+    lateral = params.lateral_step if params.lateral_step * sign > 0 else 0.0
+    turn = params.turn_angle if params.turn_angle * sign > 0 else 0.0
+    # A turn pivots about the point between the feet, so that the feet stay at their width.
+    half_width = params.foot_width / 2
+    pivot = support.compose(Pose2D(0.0, sign * half_width, 0.0))
+    turned = pivot.compose(Pose2D(0.0, 0.0, fraction * turn))
+    target = turned.compose(Pose2D(fraction * params.step_length, sign * (half_width + fraction * lateral), 0.0))
+    return Footstep(swing, target)
+
+
+def step_is_displacement(support: Pose2D, swing_side: str, target: Pose2D, width: float) -> bool:
+    """True when the swing foot's target differs from standing beside the support foot."""
+    beside = support.compose(Pose2D(0.0, side_sign(swing_side) * width, 0.0))
+    return beside.distance(target) > 1e-4 or abs(target.yaw - support.yaw) > math.radians(0.1)

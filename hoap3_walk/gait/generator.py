@@ -1,0 +1,414 @@
+"""The walking gait generator of the paper's §III.
+
+Three drivers are moved explicitly: the root (base_link) and the two soles. The soles follow the
+footsteps (the swing foot along the lift curve of Fig. 3), the root keeps its height and turns by half
+of the stepping foot's turn (Fig. 4), and the root's floor position is found each frame by the paper's
+CoM control: move the root to the desired CoM minus the root-to-CoM vector of the previous iteration,
+solve both legs' IK again, and repeat until the CoM projection is within `com_tolerance` of the target.
+
+A walk is a start phase (from double support, the CoM moves over the first support foot), a walking
+phase (per step: the CoM moves to the new support foot in double support, then the other foot swings),
+and a return phase (the CoM back between the feet). Every step is checked before it is taken: when its
+frames cannot all be solved, the displacement is scaled down until they can, and the clip is reported.
+Frames that still fail are adjusted on the fly as the paper does (less lift, the swing foot turned
+back towards the support foot, moved away from the body), and each adjustment is reported.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hoap3_walk.gait.curves import lift_curve, smooth, swing_progress, tilt_curve
+from hoap3_walk.gait.footsteps import (
+    Footstep,
+    feet_overlap,
+    foot_centre,
+    nominal_step,
+    other,
+    side_sign,
+    step_is_displacement,
+)
+from hoap3_walk.gait.parameters import Clip, GaitParameters, clip_to_ranges
+from hoap3_walk.gait.planar import Pose2D, mean_yaw
+from hoap3_walk.ik.leg import leg_ik
+from hoap3_walk.model.com import LegComModel
+from hoap3_walk.model.joints import LEG_INDICES
+from hoap3_walk.model.kinematics import RobotModel
+from hoap3_walk.resources import urdf_path
+from hoap3_walk.sim.robot import stance_angles
+
+
+class Phase(enum.Enum):
+    """What the generator is doing."""
+
+    STANDING = "standing"  # double support, CoM between the feet
+    START = "start"  # double support, CoM moving over the first support foot
+    TRANSFER = "transfer"  # double support, CoM moving to the new support foot (walking)
+    SWING = "swing"  # single support, the other foot stepping (walking)
+    RETURN = "return"  # double support, CoM moving back between the feet
+
+
+@dataclass(frozen=True)
+class Adjustment:
+    """An on-the-fly change to a frame whose IK failed: what was changed and how much."""
+
+    kind: str
+    amount: float
+    reason: str
+
+
+@dataclass
+class Posture:
+    """One output frame of the generator."""
+
+    time: float  # s since reset
+    duration: float  # s the interpolator takes to reach it
+    q: np.ndarray  # 21 joint angles (rad, device order)
+    phase: Phase
+    support: str  # "l", "r" or "both"
+    root: np.ndarray  # 4x4 base_link pose in the world
+    feet: dict[str, Pose2D]  # sole poses on the floor (the swing foot at its current place)
+    swing_height: float  # m
+    com: np.ndarray  # whole-body CoM (m, world) of this posture
+    com_target: np.ndarray  # desired CoM projection (m, world x y)
+    com_iterations: int
+    clips: list[Clip] = field(default_factory=list)
+    adjustments: list[Adjustment] = field(default_factory=list)
+    landed: Footstep | None = None  # the footstep completed by this frame, if any
+    planned: Footstep | None = None  # the footstep being taken
+    ik_failed: bool = False
+
+
+@dataclass(frozen=True)
+class GeneratorConfig:
+    """Fixed settings of the generator."""
+
+    frame_interval: float = 0.01  # s between output postures (the paper: 60 fps)
+    com_tolerance: float = 2e-4  # m, CoM projection error at which the iterations stop (issue: 1 mm)
+    max_com_iterations: int = 12
+    check_samples: int = 6  # frames checked per step before it is taken
+    clip_bisections: int = 7
+
+
+class GaitGenerator:
+    """Produces HOAP-3 postures for a walk driven by gait parameters or explicit footsteps."""
+
+    def __init__(self, config: GeneratorConfig | None = None, params: GaitParameters | None = None) -> None:
+        self.config = config or GeneratorConfig()
+        self.model = RobotModel.from_urdf(urdf_path())
+        self.rest = stance_angles()
+        self.com_model = LegComModel(self.model, self.rest)
+        self.ik = {side: leg_ik(side) for side in ("l", "r")}
+        self.params, _ = clip_to_ranges(params or GaitParameters())
+        self.com_offset = np.zeros(2)  # m, in the support foot's frame (balance control)
+        self.tilt_amplitude = 0.0  # rad, leg-base tilt (balance control)
+        self.footsteps: deque[Footstep] = deque()
+        self.pending_clips: list[Clip] = []
+        self.reset(Pose2D(0.0, 0.039, 0.0), Pose2D(0.0, -0.039, 0.0))
+
+    # --- inputs -------------------------------------------------------------------------------------
+
+    def reset(self, left: Pose2D, right: Pose2D, root_height: float | None = None) -> None:
+        """Stand in double support with the soles at `left` and `right` (world)."""
+        self.feet = {"l": left, "r": right}
+        self.time = 0.0
+        self.phase = Phase.STANDING
+        self.phase_time = 0.0
+        self.phase_duration = 0.0
+        self.support = "both"
+        self.swing: Footstep | None = None
+        self.swing_start: Pose2D | None = None
+        self.next_support: str | None = None
+        self.footsteps.clear()
+        self.stop_requested = False
+        self.height = self.params.root_height if root_height is None else root_height
+        self.height_start = self.height
+        middle = self._between_feet()
+        self.com_from = self.com_to = middle
+        self.root_xy = middle.copy()
+        self.last_q = self.rest.copy()
+        self.steps_taken = 0
+
+    def set_parameters(self, params: GaitParameters) -> list[Clip]:
+        """Take new gait parameters (clamped to their ranges); they apply from the next frame or step."""
+        self.params, clips = clip_to_ranges(params)
+        self.pending_clips.extend(clips)
+        if params.moving:
+            self.stop_requested = False
+        return clips
+
+    def request_stop(self) -> None:
+        """Finish the current step, put the feet side by side and return to double support."""
+        self.params = self.params.with_changes(step_length=0.0, lateral_step=0.0, turn_angle=0.0)
+        self.footsteps.clear()
+        self.stop_requested = True
+
+    def add_footsteps(self, steps: list[Footstep]) -> None:
+        """Queue explicit foot placements (world sole poses); they are taken in order."""
+        self.footsteps.extend(steps)
+        self.stop_requested = False
+
+    @property
+    def walking(self) -> bool:
+        """True from the start phase to the end of the return phase."""
+        return self.phase is not Phase.STANDING
+
+    # --- geometry -----------------------------------------------------------------------------------
+
+    def _between_feet(self) -> np.ndarray:
+        left, right = foot_centre("l", self.feet["l"]), foot_centre("r", self.feet["r"])
+        return np.array([(left.x + right.x) / 2, (left.y + right.y) / 2])
+
+    def _support_target(self, side: str) -> np.ndarray:
+        centre = foot_centre(side, self.feet[side])
+        offset = centre.compose(Pose2D(float(self.com_offset[0]), float(self.com_offset[1]), 0.0))
+        return np.array([offset.x, offset.y])
+
+    def _solve(self, feet: dict[str, Pose2D], swing_side: str | None, swing_height: float, com_target: np.ndarray,
+               root_xy: np.ndarray, tilt: float = 0.0, support: str | None = None):
+        """Root position by the CoM iterations, then IK of both legs; (q, root, com, iterations) or None."""
+        yaw = mean_yaw(feet["l"].yaw, feet["r"].yaw)
+        c, s = math.cos(yaw), math.sin(yaw)
+        soles = {side: feet[side].matrix(swing_height if side == swing_side else 0.0) for side in ("l", "r")}
+        root = np.array([[c, -s, 0.0, root_xy[0]], [s, c, 0.0, root_xy[1]], [0.0, 0.0, 1.0, self.height],
+                         [0.0, 0.0, 0.0, 1.0]])
+        legs: dict[str, np.ndarray] = {}
+        com = np.zeros(3)
+        iterations = 0
+        while iterations < self.config.max_com_iterations:
+            iterations += 1
+            inverse = np.linalg.inv(root)
+            for side in ("l", "r"):
+                result = self.ik[side].solve(inverse @ soles[side])
+                if not result.ok:
+                    return None
+                legs[side] = np.asarray(result.q)
+            com = root[:3, :3] @ self.com_model.com_in_base(legs["l"], legs["r"]) + root[:3, 3]
+            error = com_target - com[:2]
+            if math.hypot(*error) <= self.config.com_tolerance:
+                break
+            root[:2, 3] += error  # the paper: root := target - (CoM - root) of the previous iteration
+        if tilt and support in ("l", "r"):
+            root, legs = self._tilted(root, soles, support, tilt) or (None, None)
+            if root is None:
+                return None
+        q = self.rest.copy()
+        q[LEG_INDICES["l"]] = legs["l"]
+        q[LEG_INDICES["r"]] = legs["r"]
+        return q, root, com, iterations
+
+    def _tilted(self, root: np.ndarray, soles: dict[str, np.ndarray], support: str, tilt: float):
+        """Leg-base tilt: the whole body rolled about the support ankle, outwards by `tilt` (rad)."""
+        ankle = soles[support] @ np.array([0.0, 0.0, 0.040, 1.0])
+        roll = side_sign(support) * tilt
+        axis_yaw = math.atan2(soles[support][1, 0], soles[support][0, 0])
+        c, s = math.cos(axis_yaw), math.sin(axis_yaw)
+        about = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        cr, sr = math.cos(roll), math.sin(roll)
+        rotation = about @ np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]]) @ about.T
+        tilted = root.copy()
+        tilted[:3, :3] = rotation @ root[:3, :3]
+        tilted[:3, 3] = rotation @ (root[:3, 3] - ankle[:3]) + ankle[:3]
+        inverse = np.linalg.inv(tilted)
+        legs = {}
+        for side in ("l", "r"):
+            result = self.ik[side].solve(inverse @ soles[side])
+            if not result.ok:
+                return None
+            legs[side] = np.asarray(result.q)
+        return tilted, legs
+
+    # --- step planning ------------------------------------------------------------------------------
+
+    def _swing_feet(self, swing: str, start: Pose2D, target: Pose2D, progress: float) -> tuple[dict, float]:
+        feet = dict(self.feet)
+        feet[swing] = start.interpolate(target, swing_progress(progress))
+        return feet, self.params.step_height * lift_curve(progress)
+
+    def _step_feasible(self, support: str, target: Footstep) -> bool:
+        """Whether every checked frame of the swing to `target` solves (and the feet do not collide)."""
+        start = self.feet[target.side]
+        left = target.pose if target.side == "l" else self.feet["l"]
+        right = target.pose if target.side == "r" else self.feet["r"]
+        if feet_overlap(left, right):
+            return False
+        com_target = self._support_target(support)
+        root_xy = com_target.copy()
+        for k in range(self.config.check_samples + 1):
+            feet, height = self._swing_feet(target.side, start, target.pose, k / self.config.check_samples)
+            solved = self._solve(feet, target.side, height, com_target, root_xy)
+            if solved is None:
+                return False
+            root_xy = solved[1][:2, 3]
+        # after landing, the CoM must be able to move over the new support foot
+        feet = dict(self.feet)
+        feet[target.side] = target.pose
+        saved, self.feet = self.feet, feet
+        try:
+            return self._solve(feet, None, 0.0, self._support_target(target.side), root_xy) is not None
+        finally:
+            self.feet = saved
+
+    def _plan_step(self, support: str) -> Footstep:
+        """The next footstep of the swing foot: queued or from the parameters, clipped until feasible."""
+        swing = other(support)
+        if self.footsteps and self.footsteps[0].side == swing:
+            asked = self.footsteps.popleft()
+            zero = Footstep(swing, self.feet[support].compose(Pose2D(0.0, side_sign(swing) * self.params.foot_width,
+                                                                     0.0)))
+            relative = self.feet[support].relative(asked.pose)
+            zero_relative = self.feet[support].relative(zero.pose)
+
+            def candidate(fraction: float) -> Footstep:
+                blended = zero_relative.interpolate(relative, fraction)
+                return Footstep(swing, self.feet[support].compose(blended))
+
+            names = ("footstep",)
+        else:
+            params = self.params
+
+            def candidate(fraction: float) -> Footstep:
+                return nominal_step(support, self.feet[support], params, fraction)
+
+            names = ("step_length", "lateral_step", "turn_angle")
+        best = candidate(1.0)
+        if self._step_feasible(support, best):
+            return best
+        low, high = 0.0, 1.0
+        for _ in range(self.config.clip_bisections):
+            middle = (low + high) / 2
+            if self._step_feasible(support, candidate(middle)):
+                low = middle
+            else:
+                high = middle
+        given = candidate(low)
+        for name in names:
+            asked_value = 1.0 if name == "footstep" else getattr(self.params, name)
+            if asked_value:
+                self.pending_clips.append(Clip(name, asked_value, asked_value * low,
+                                               "the step's frames are not all reachable (IK); scaled down"))
+        return given
+
+    def _wants_to_move(self) -> bool:
+        return bool(self.footsteps) or (self.params.moving and not self.stop_requested)
+
+    def _first_swing(self) -> str:
+        if self.footsteps:
+            return self.footsteps[0].side
+        lateral_or_turn = self.params.lateral_step + self.params.turn_angle
+        return "l" if lateral_or_turn > 1e-9 else "r"
+
+    def _feet_together(self) -> bool:
+        return not step_is_displacement(self.feet["r"], "l", self.feet["l"], self.params.foot_width)
+
+    # --- the frame loop -----------------------------------------------------------------------------
+
+    def _begin(self, phase: Phase, duration: float) -> None:
+        self.phase, self.phase_time, self.phase_duration = phase, 0.0, max(duration, self.config.frame_interval)
+
+    def _next_phase(self) -> Footstep | None:
+        """Move on when the current phase is over; return a footstep that has just landed."""
+        landed = None
+        p = self.params
+        transfer_time = p.step_duration * p.double_support_ratio
+        if self.phase is Phase.STANDING:
+            if self._wants_to_move():
+                swing = self._first_swing()
+                self.next_support = other(swing)
+                self.com_from, self.com_to = self._between_feet(), self._support_target(self.next_support)
+                self.height_start = self.height
+                self._begin(Phase.START, transfer_time)
+            return None
+        if self.phase_time < self.phase_duration - 1e-9:
+            return None
+        if self.phase in (Phase.START, Phase.TRANSFER):
+            self.support = self.next_support
+            self.swing = self._plan_step(self.support)
+            self.swing_start = self.feet[self.swing.side]
+            self._begin(Phase.SWING, p.step_duration * (1.0 - p.double_support_ratio))
+        elif self.phase is Phase.SWING:
+            self.feet[self.swing.side] = self.swing.pose
+            landed = self.swing
+            self.steps_taken += 1
+            self.swing = None
+            if self._wants_to_move() or not self._feet_together():
+                self.next_support = other(self.support)
+                self.com_from, self.com_to = self._support_target(self.support), self._support_target(
+                    self.next_support)
+                self._begin(Phase.TRANSFER, transfer_time)
+            else:
+                self.com_from, self.com_to = self._support_target(self.support), self._between_feet()
+                self._begin(Phase.RETURN, transfer_time)
+            self.support = "both"
+        elif self.phase is Phase.RETURN:
+            self.stop_requested = False
+            self._begin(Phase.STANDING, 0.0)
+        return landed
+
+    def step(self) -> Posture:
+        """Advance by one frame interval and return the posture for that time."""
+        dt = self.config.frame_interval
+        self.time += dt
+        self.phase_time += dt
+        landed = self._next_phase()
+        progress = min(self.phase_time / self.phase_duration, 1.0) if self.phase_duration > 0 else 1.0
+        feet, swing_side, swing_height, tilt = dict(self.feet), None, 0.0, 0.0
+        if self.phase is Phase.SWING:
+            swing_side = self.swing.side
+            feet, swing_height = self._swing_feet(swing_side, self.swing_start, self.swing.pose, progress)
+            com_target = self._support_target(self.support)
+            tilt = self.tilt_amplitude * tilt_curve(progress)
+        elif self.phase is Phase.STANDING:
+            com_target = self.com_to
+        else:
+            com_target = self.com_from + (self.com_to - self.com_from) * smooth(progress)
+            if self.phase is Phase.START:
+                self.height = self.height_start + (self.params.root_height - self.height_start) * smooth(progress)
+        solved, adjustments = self._solve_with_adjustments(feet, swing_side, swing_height, com_target, tilt)
+        clips, self.pending_clips = self.pending_clips, []
+        if solved is None:
+            q, root, com, iterations = self.last_q, self.last_root, self.last_com, 0
+        else:
+            q, root, com, iterations = solved
+            self.root_xy = root[:2, 3].copy()
+            self.last_q, self.last_root, self.last_com = q, root, com
+        return Posture(self.time, dt, q.copy(), self.phase, self.support, root, feet, swing_height, com,
+                       np.array(com_target), iterations, clips, adjustments, landed, self.swing,
+                       ik_failed=solved is None)
+
+    def _solve_with_adjustments(self, feet, swing_side, swing_height, com_target, tilt):
+        support = self.support if self.support in ("l", "r") else None
+        solved = self._solve(feet, swing_side, swing_height, com_target, self.root_xy, tilt, support)
+        if solved is not None or swing_side is None:
+            return solved, []
+        # The paper's on-the-fly adjustment of the stepping foot: turn it back towards the support foot
+        # in increments, move it away from the body so it can be lifted higher, and lift it less.
+        base_feet = feet
+        for kind, amount in (("rotation", 0.25), ("rotation", 0.5), ("away_from_body", 0.005),
+                             ("away_from_body", 0.01), ("lift", 0.5), ("lift", 0.0)):
+            feet = dict(base_feet)
+            height = swing_height
+            if kind == "rotation":
+                pose = feet[swing_side]
+                target_yaw = feet[other(swing_side)].yaw
+                feet[swing_side] = Pose2D(pose.x, pose.y, pose.yaw + (target_yaw - pose.yaw) * amount)
+            elif kind == "away_from_body":
+                feet[swing_side] = feet[swing_side].compose(Pose2D(0.0, side_sign(swing_side) * amount, 0.0))
+            else:
+                height = swing_height * amount
+            solved = self._solve(feet, swing_side, height, com_target, self.root_xy, tilt, support)
+            if solved is not None:
+                return solved, [Adjustment(kind, amount, "the frame's IK failed")]
+        return None, [Adjustment("hold", 0.0, "no adjustment solved the frame; the last posture is held")]
+
+    def standing_posture(self) -> np.ndarray:
+        """The joint angles (device order) of standing at the current feet and root height."""
+        solved = self._solve(self.feet, None, 0.0, self._between_feet(), self._between_feet())
+        return self.rest.copy() if solved is None else solved[0]
+
+

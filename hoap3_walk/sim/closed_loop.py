@@ -1,0 +1,129 @@
+"""The gait generator driving the simulated robot directly, without ROS: for tests and benchmarks.
+
+Each posture is interpolated linearly over its duration, one command per physics tick (what the
+real-time module does with the posture's step size), so the robot moves as it does in the ROS graph.
+Landed footsteps are measured against pybullet's ground truth.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hoap3_walk.gait.footsteps import Footstep
+from hoap3_walk.gait.generator import GaitGenerator, Posture
+from hoap3_walk.gait.planar import Pose2D, wrap_angle
+from hoap3_walk.sim.robot import HoapSim
+
+
+@dataclass(frozen=True)
+class Landing:
+    """A landed footstep: commanded and measured placement relative to the support foot."""
+
+    side: str
+    commanded: Pose2D  # swing sole in the support sole's frame, as planned
+    measured: Pose2D  # the same from pybullet's ground truth after landing
+    time: float
+
+    @property
+    def position_error(self) -> float:
+        """Distance (m) between measured and commanded relative placement."""
+        return self.commanded.distance(self.measured)
+
+    @property
+    def yaw_error(self) -> float:
+        """Heading error (rad) of the relative placement."""
+        return abs(wrap_angle(self.measured.yaw - self.commanded.yaw))
+
+
+@dataclass
+class WalkRecord:
+    """What happened during a closed-loop run."""
+
+    landings: list[Landing] = field(default_factory=list)
+    fell: bool = False
+    fall_time: float | None = None
+    postures: int = 0
+    com_residual_max: float = 0.0
+    clips: list = field(default_factory=list)
+    adjustments: list = field(default_factory=list)
+
+
+def sole_on_floor(sim: HoapSim, side: str) -> Pose2D:
+    """Ground-truth floor pose of a sole frame."""
+    return Pose2D.from_matrix(sim.link_pose(f"{side}_sole"))
+
+
+class ClosedLoop:
+    """Generator -> per-tick interpolation -> pybullet, with landings measured."""
+
+    def __init__(self, sim: HoapSim, generator: GaitGenerator, settle_time: float = 0.15) -> None:
+        self.sim = sim
+        self.generator = generator
+        self.record = WalkRecord()
+        self.settle_time = settle_time
+        self.current = sim.command.copy()
+        self._pending: list[tuple[float, Footstep, str]] = []
+        self.on_posture: Callable[[Posture], None] | None = None
+
+    def start_standing(self) -> None:
+        """Stand the robot where the generator's feet are, in the generator's standing posture."""
+        feet = self.generator.feet
+        middle = feet["l"].interpolate(feet["r"], 0.5)
+        q = self.generator.standing_posture()
+        self.sim.reset(middle.x, middle.y, middle.yaw, q=q, height=self.generator.height)
+        self.current = q.copy()
+        self.sim.step(300)
+
+    def run(self, seconds: float, until: Callable[[], bool] | None = None) -> WalkRecord:
+        """Walk for `seconds` of simulated time (or until `until()` is true); stop early at a fall."""
+        end = self.sim.time + seconds
+        while self.sim.time < end - 1e-9:
+            posture = self.generator.step()
+            self._take(posture)
+            ticks = max(1, round(posture.duration / self.sim.config.physics_dt))
+            start = self.current
+            for k in range(1, ticks + 1):
+                self.sim.set_command(start + (posture.q - start) * (k / ticks))
+                self.sim.step()
+            self.current = posture.q
+            self._measure_landings()
+            if self.sim.has_fallen():
+                self.record.fell, self.record.fall_time = True, self.sim.time
+                break
+            if until is not None and until():
+                break
+        return self.record
+
+    def _take(self, posture: Posture) -> None:
+        record = self.record
+        record.postures += 1
+        if not posture.ik_failed:
+            record.com_residual_max = max(record.com_residual_max,
+                                          float(np.hypot(*(posture.com[:2] - posture.com_target))))
+        record.clips.extend(posture.clips)
+        record.adjustments.extend(posture.adjustments)
+        if posture.landed is not None:
+            support = "r" if posture.landed.side == "l" else "l"
+            self._pending.append((self.sim.time + self.settle_time, posture.landed, support))
+        if self.on_posture is not None:
+            self.on_posture(posture)
+
+    def _measure_landings(self) -> None:
+        while self._pending and self._pending[0][0] <= self.sim.time:
+            _, step, support = self._pending.pop(0)
+            commanded = self.generator.feet[support].relative(step.pose)
+            measured = sole_on_floor(self.sim, support).relative(sole_on_floor(self.sim, step.side))
+            self.record.landings.append(Landing(step.side, commanded, measured, self.sim.time))
+
+
+def placement_errors(landings: list[Landing]) -> tuple[float, float, float]:
+    """RMS and max position error (m) and max yaw error (rad) of landings."""
+    if not landings:
+        return 0.0, 0.0, 0.0
+    errors = np.array([landing.position_error for landing in landings])
+    return float(np.sqrt(np.mean(errors**2))), float(errors.max()), max(landing.yaw_error for landing in landings)
+
+
