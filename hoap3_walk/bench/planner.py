@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import heapq
 import math
+import sys
 import time
 from typing import Any
 
@@ -374,11 +375,14 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     rng = np.random.default_rng(getattr(args, "seed", 1))
     specs = [("random_100", random_field, 100, 30, 8), ("maze_100", maze, 100, 30, 8),
              ("random_1000", random_field, 1000, 30, 8), ("maze_1000", maze, 1000, 30, 8),
-             ("random_10000", random_field, 10000, 8, 4), ("maze_10000", maze, 10000, 8, 4)]
+             ("random_10000", random_field, 10000, 6, 4)]
     if quick:
         specs = [("random_100", random_field, 100, 2, 8), ("maze_100", maze, 100, 2, 8)]
     maps = []
     for name, make, nv, n_grid, q in specs:
         polys, bounds = make(nv, rng)
+        t0 = time.perf_counter()
         maps.append(_measure(name, polys, bounds, n_queries, n_grid, rng, q))
+        maps[-1]["wall_s"] = time.perf_counter() - t0
+        print(f"  {name}: {maps[-1]['wall_s']:.0f} s", file=sys.stderr, flush=True)
     return {"clearance_r": R, "maps": maps}
