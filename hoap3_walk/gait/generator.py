@@ -35,6 +35,7 @@ from hoap3_walk.gait.footsteps import (
 )
 from hoap3_walk.gait.parameters import Clip, GaitParameters, clip_to_ranges
 from hoap3_walk.gait.planar import Pose2D, mean_yaw
+from hoap3_walk.gait.preview import ZmpPreview
 from hoap3_walk.ik.leg import leg_ik
 from hoap3_walk.model.com import LegComModel
 from hoap3_walk.model.joints import LEG_INDICES
@@ -93,13 +94,36 @@ class GeneratorConfig:
     max_com_iterations: int = 12
     check_samples: int = 6  # frames checked per step before it is taken
     clip_bisections: int = 7
+    com_reference: str = "preview"  # "static": the paper's CoM over the support foot; "preview": ZMP preview
+    preview_horizon: float = 1.6  # s
+
+
+@dataclass
+class PlannedPhase:
+    """One phase of the plan: what, how long, on which foot, the footstep and the ZMP reference."""
+
+    phase: Phase
+    duration: float  # s (inf for standing)
+    support: str  # "l", "r" or "both"
+    zmp_from: np.ndarray
+    zmp_to: np.ndarray
+    step: Footstep | None = None  # the swing's target (SWING only)
+    towards: str | None = None  # START and TRANSFER: the foot the CoM moves over
+    from_queue: bool = False  # the step is the head of the explicit footstep queue
+    checked: bool = False  # the step's frames were checked (and clipped) before it began
 
 
 class GaitGenerator:
-    """Produces HOAP-3 postures for a walk driven by gait parameters or explicit footsteps."""
+    """Produces HOAP-3 postures for a walk driven by gait parameters or explicit footsteps.
+
+    The future is kept as a plan of phases (the current one first), extended as far as the CoM
+    preview needs and planned again whenever the parameters, footsteps or a clip change it.
+    """
 
     def __init__(self, config: GeneratorConfig | None = None, params: GaitParameters | None = None) -> None:
         self.config = config or GeneratorConfig()
+        if self.config.com_reference not in ("static", "preview"):
+            raise ValueError(f"com_reference must be 'static' or 'preview', not {self.config.com_reference!r}")
         self.model = RobotModel.from_urdf(urdf_path())
         self.rest = stance_angles()
         self.com_model = LegComModel(self.model, self.rest)
@@ -109,6 +133,7 @@ class GaitGenerator:
         self.tilt_amplitude = 0.0  # rad, leg-base tilt (balance control)
         self.footsteps: deque[Footstep] = deque()
         self.pending_clips: list[Clip] = []
+        self.preview: ZmpPreview | None = None
         self.reset(Pose2D(0.0, 0.039, 0.0), Pose2D(0.0, -0.039, 0.0))
 
     # --- inputs -------------------------------------------------------------------------------------
@@ -117,29 +142,32 @@ class GaitGenerator:
         """Stand in double support with the soles at `left` and `right` (world)."""
         self.feet = {"l": left, "r": right}
         self.time = 0.0
-        self.phase = Phase.STANDING
         self.phase_time = 0.0
-        self.phase_duration = 0.0
-        self.support = "both"
-        self.swing: Footstep | None = None
-        self.swing_start: Pose2D | None = None
-        self.next_support: str | None = None
         self.footsteps.clear()
         self.stop_requested = False
         self.height = self.params.root_height if root_height is None else root_height
         self.height_start = self.height
-        middle = self._between_feet()
-        self.com_from = self.com_to = middle
+        middle = self._middle(self.feet)
         self.root_xy = middle.copy()
         self.last_q = self.rest.copy()
+        self.last_root = np.eye(4)
+        self.last_com = np.zeros(3)
         self.steps_taken = 0
+        self.plan = [self._standing()]
+        if self.config.com_reference == "preview":
+            if self.preview is None:
+                solved = self._solve(self.feet, None, 0.0, middle, middle)
+                com_height = float(solved[2][2]) if solved is not None else 0.28
+                self.preview = ZmpPreview(self.config.frame_interval, com_height, self.config.preview_horizon)
+            self.preview.reset(middle)
 
     def set_parameters(self, params: GaitParameters) -> list[Clip]:
-        """Take new gait parameters (clamped to their ranges); they apply from the next frame or step."""
+        """Take new gait parameters (clamped to their ranges); they apply from the next step."""
         self.params, clips = clip_to_ranges(params)
         self.pending_clips.extend(clips)
         if params.moving:
             self.stop_requested = False
+        self._replan()
         return clips
 
     def request_stop(self) -> None:
@@ -147,11 +175,28 @@ class GaitGenerator:
         self.params = self.params.with_changes(step_length=0.0, lateral_step=0.0, turn_angle=0.0)
         self.footsteps.clear()
         self.stop_requested = True
+        self._replan()
 
     def add_footsteps(self, steps: list[Footstep]) -> None:
         """Queue explicit foot placements (world sole poses); they are taken in order."""
         self.footsteps.extend(steps)
         self.stop_requested = False
+        self._replan()
+
+    @property
+    def phase(self) -> Phase:
+        """The current phase."""
+        return self.plan[0].phase
+
+    @property
+    def support(self) -> str:
+        """The current support foot: "l", "r" or "both"."""
+        return self.plan[0].support
+
+    @property
+    def swing(self) -> Footstep | None:
+        """The footstep being taken, if any."""
+        return self.plan[0].step
 
     @property
     def walking(self) -> bool:
@@ -159,15 +204,6 @@ class GaitGenerator:
         return self.phase is not Phase.STANDING
 
     # --- geometry -----------------------------------------------------------------------------------
-
-    def _between_feet(self) -> np.ndarray:
-        left, right = foot_centre("l", self.feet["l"]), foot_centre("r", self.feet["r"])
-        return np.array([(left.x + right.x) / 2, (left.y + right.y) / 2])
-
-    def _support_target(self, side: str) -> np.ndarray:
-        centre = foot_centre(side, self.feet[side])
-        offset = centre.compose(Pose2D(float(self.com_offset[0]), float(self.com_offset[1]), 0.0))
-        return np.array([offset.x, offset.y])
 
     def _solve(self, feet: dict[str, Pose2D], swing_side: str | None, swing_height: float, com_target: np.ndarray,
                root_xy: np.ndarray, tilt: float = 0.0, support: str | None = None):
@@ -223,7 +259,110 @@ class GaitGenerator:
             legs[side] = np.asarray(result.q)
         return tilted, legs
 
-    # --- step planning ------------------------------------------------------------------------------
+    # --- the plan -----------------------------------------------------------------------------------
+
+    def _standing(self) -> PlannedPhase:
+        middle = self._middle(self.feet)
+        return PlannedPhase(Phase.STANDING, math.inf, "both", middle, middle)
+
+    def _wants_to_move(self, queued: int = 0) -> bool:
+        return len(self.footsteps) > queued or (self.params.moving and not self.stop_requested)
+
+    def _first_swing(self) -> str:
+        if self.footsteps:
+            return self.footsteps[0].side
+        lateral_or_turn = self.params.lateral_step + self.params.turn_angle
+        return "l" if lateral_or_turn > 1e-9 else "r"
+
+    @staticmethod
+    def _together(feet: dict[str, Pose2D], width: float) -> bool:
+        return not step_is_displacement(feet["r"], "l", feet["l"], width)
+
+    def _centre(self, side: str, feet: dict[str, Pose2D]) -> np.ndarray:
+        centre = foot_centre(side, feet[side])
+        offset = centre.compose(Pose2D(float(self.com_offset[0]), float(self.com_offset[1]), 0.0))
+        return np.array([offset.x, offset.y])
+
+    def _middle(self, feet: dict[str, Pose2D]) -> np.ndarray:
+        left, right = foot_centre("l", feet["l"]), foot_centre("r", feet["r"])
+        return np.array([(left.x + right.x) / 2, (left.y + right.y) / 2])
+
+    def _replan(self) -> None:
+        """Forget the planned future beyond the current phase; a standing robot that should walk starts."""
+        self.plan = self.plan[:1]
+        if self.plan[0].phase is Phase.STANDING and self._wants_to_move():
+            self.plan = []
+            self.phase_time = 0.0
+            self._extend_plan(0.0)
+            self._begin_current()
+
+    def _feet_after(self, index: int) -> dict[str, Pose2D]:
+        feet = dict(self.feet)
+        for planned in self.plan[: index + 1]:
+            if planned.phase is Phase.SWING and planned.step is not None:
+                feet[planned.step.side] = planned.step.pose
+        return feet
+
+    def _extend_plan(self, horizon: float) -> None:
+        """Append phases until the plan covers `horizon` seconds from now (or ends standing)."""
+        p = self.params
+        transfer = p.step_duration * p.double_support_ratio
+        swing_time = p.step_duration * (1.0 - p.double_support_ratio)
+        if not self.plan:
+            feet = dict(self.feet)
+            support = other(self._first_swing())
+            self.plan.append(PlannedPhase(Phase.START, transfer, "both", self._middle(feet),
+                                          self._centre(support, feet), towards=support))
+        covered = self.plan[0].duration - self.phase_time + sum(x.duration for x in self.plan[1:])
+        queued = sum(1 for x in self.plan if x.from_queue)
+        while covered < horizon:
+            last = self.plan[-1]
+            feet = self._feet_after(len(self.plan) - 1)
+            if last.phase is Phase.STANDING:
+                break
+            if last.phase in (Phase.START, Phase.TRANSFER):
+                support = last.towards
+                swing = other(support)
+                from_queue = len(self.footsteps) > queued and self.footsteps[queued].side == swing
+                if from_queue:
+                    step = self.footsteps[queued]
+                    queued += 1
+                elif self.params.moving and not self.stop_requested:
+                    step = nominal_step(support, feet[support], p)
+                else:
+                    step = nominal_step(support, feet[support], p, 0.0)  # close the feet
+                centre = self._centre(support, feet)
+                nxt = PlannedPhase(Phase.SWING, swing_time, support, centre, centre, step, from_queue)
+            elif last.phase is Phase.SWING:
+                if self._wants_to_move(queued) or not self._together(feet, p.foot_width):
+                    support = last.step.side
+                    nxt = PlannedPhase(Phase.TRANSFER, transfer, "both", self._centre(last.support, feet),
+                                       self._centre(support, feet), towards=support)
+                else:
+                    nxt = PlannedPhase(Phase.RETURN, transfer, "both", self._centre(last.support, feet),
+                                       self._middle(feet))
+            else:  # RETURN
+                middle = self._middle(feet)
+                nxt = PlannedPhase(Phase.STANDING, math.inf, "both", middle, middle)
+            self.plan.append(nxt)
+            covered += nxt.duration
+
+    def _begin_current(self) -> None:
+        """The current phase begins: check and clip a swing's step, take it off the footstep queue."""
+        current = self.plan[0]
+        if current.phase is Phase.START:
+            self.height_start = self.height
+        if current.phase is Phase.SWING and not current.checked:
+            if current.from_queue and self.footsteps:
+                self.footsteps.popleft()
+            checked = self._clip_step(current.support, current.step, current.from_queue)
+            current.checked = True
+            current.from_queue = False
+            if checked != current.step:
+                current.step = checked
+                self.plan = self.plan[:1]
+
+    # --- step checking ------------------------------------------------------------------------------
 
     def _swing_feet(self, swing: str, start: Pose2D, target: Pose2D, progress: float) -> tuple[dict, float]:
         feet = dict(self.feet)
@@ -237,7 +376,7 @@ class GaitGenerator:
         right = target.pose if target.side == "r" else self.feet["r"]
         if feet_overlap(left, right):
             return False
-        com_target = self._support_target(support)
+        com_target = self._centre(support, self.feet)
         root_xy = com_target.copy()
         for k in range(self.config.check_samples + 1):
             feet, height = self._swing_feet(target.side, start, target.pose, k / self.config.check_samples)
@@ -248,37 +387,20 @@ class GaitGenerator:
         # after landing, the CoM must be able to move over the new support foot
         feet = dict(self.feet)
         feet[target.side] = target.pose
-        saved, self.feet = self.feet, feet
-        try:
-            return self._solve(feet, None, 0.0, self._support_target(target.side), root_xy) is not None
-        finally:
-            self.feet = saved
+        return self._solve(feet, None, 0.0, self._centre(target.side, feet), root_xy) is not None
 
-    def _plan_step(self, support: str) -> Footstep:
-        """The next footstep of the swing foot: queued or from the parameters, clipped until feasible."""
-        swing = other(support)
-        if self.footsteps and self.footsteps[0].side == swing:
-            asked = self.footsteps.popleft()
-            zero = Footstep(swing, self.feet[support].compose(Pose2D(0.0, side_sign(swing) * self.params.foot_width,
-                                                                     0.0)))
-            relative = self.feet[support].relative(asked.pose)
-            zero_relative = self.feet[support].relative(zero.pose)
+    def _clip_step(self, support: str, asked: Footstep, explicit: bool) -> Footstep:
+        """`asked`, or its displacement scaled down until all its frames solve; clips are reported."""
+        if self._step_feasible(support, asked):
+            return asked
+        swing = asked.side
+        zero = self.feet[support].relative(self.feet[support].compose(
+            Pose2D(0.0, side_sign(swing) * self.params.foot_width, 0.0)))
+        relative = self.feet[support].relative(asked.pose)
 
-            def candidate(fraction: float) -> Footstep:
-                blended = zero_relative.interpolate(relative, fraction)
-                return Footstep(swing, self.feet[support].compose(blended))
+        def candidate(fraction: float) -> Footstep:
+            return Footstep(swing, self.feet[support].compose(zero.interpolate(relative, fraction)))
 
-            names = ("footstep",)
-        else:
-            params = self.params
-
-            def candidate(fraction: float) -> Footstep:
-                return nominal_step(support, self.feet[support], params, fraction)
-
-            names = ("step_length", "lateral_step", "turn_angle")
-        best = candidate(1.0)
-        if self._step_feasible(support, best):
-            return best
         low, high = 0.0, 1.0
         for _ in range(self.config.clip_bisections):
             middle = (low + high) / 2
@@ -286,90 +408,75 @@ class GaitGenerator:
                 low = middle
             else:
                 high = middle
-        given = candidate(low)
+        names = ("footstep",) if explicit else ("step_length", "lateral_step", "turn_angle")
         for name in names:
             asked_value = 1.0 if name == "footstep" else getattr(self.params, name)
             if asked_value:
                 self.pending_clips.append(Clip(name, asked_value, asked_value * low,
                                                "the step's frames are not all reachable (IK); scaled down"))
-        return given
-
-    def _wants_to_move(self) -> bool:
-        return bool(self.footsteps) or (self.params.moving and not self.stop_requested)
-
-    def _first_swing(self) -> str:
-        if self.footsteps:
-            return self.footsteps[0].side
-        lateral_or_turn = self.params.lateral_step + self.params.turn_angle
-        return "l" if lateral_or_turn > 1e-9 else "r"
-
-    def _feet_together(self) -> bool:
-        return not step_is_displacement(self.feet["r"], "l", self.feet["l"], self.params.foot_width)
+        return candidate(low)
 
     # --- the frame loop -----------------------------------------------------------------------------
 
-    def _begin(self, phase: Phase, duration: float) -> None:
-        self.phase, self.phase_time, self.phase_duration = phase, 0.0, max(duration, self.config.frame_interval)
-
-    def _next_phase(self) -> Footstep | None:
-        """Move on when the current phase is over; return a footstep that has just landed."""
+    def _advance(self) -> Footstep | None:
+        """Move to the next phase when the current one is over; return a footstep that just landed."""
+        current = self.plan[0]
+        if self.phase_time < current.duration - 1e-9:
+            return None
         landed = None
-        p = self.params
-        transfer_time = p.step_duration * p.double_support_ratio
-        if self.phase is Phase.STANDING:
-            if self._wants_to_move():
-                swing = self._first_swing()
-                self.next_support = other(swing)
-                self.com_from, self.com_to = self._between_feet(), self._support_target(self.next_support)
-                self.height_start = self.height
-                self._begin(Phase.START, transfer_time)
-            return None
-        if self.phase_time < self.phase_duration - 1e-9:
-            return None
-        if self.phase in (Phase.START, Phase.TRANSFER):
-            self.support = self.next_support
-            self.swing = self._plan_step(self.support)
-            self.swing_start = self.feet[self.swing.side]
-            self._begin(Phase.SWING, p.step_duration * (1.0 - p.double_support_ratio))
-        elif self.phase is Phase.SWING:
-            self.feet[self.swing.side] = self.swing.pose
-            landed = self.swing
+        if current.phase is Phase.SWING:
+            self.feet[current.step.side] = current.step.pose
+            landed = current.step
             self.steps_taken += 1
-            self.swing = None
-            if self._wants_to_move() or not self._feet_together():
-                self.next_support = other(self.support)
-                self.com_from, self.com_to = self._support_target(self.support), self._support_target(
-                    self.next_support)
-                self._begin(Phase.TRANSFER, transfer_time)
-            else:
-                self.com_from, self.com_to = self._support_target(self.support), self._between_feet()
-                self._begin(Phase.RETURN, transfer_time)
-            self.support = "both"
-        elif self.phase is Phase.RETURN:
+        if current.phase is Phase.RETURN:
             self.stop_requested = False
-            self._begin(Phase.STANDING, 0.0)
+        self.phase_time -= current.duration
+        self.plan.pop(0)
+        if not self.plan:
+            self._extend_plan(self.config.frame_interval)
+        self._begin_current()
         return landed
+
+    def _zmp_at(self, planned: PlannedPhase, t: float) -> np.ndarray:
+        progress = min(max(t / planned.duration, 0.0), 1.0) if math.isfinite(planned.duration) else 1.0
+        return planned.zmp_from + (planned.zmp_to - planned.zmp_from) * smooth(progress)
+
+    def _future_zmp(self) -> np.ndarray:
+        """The ZMP reference at the next preview samples, from the plan."""
+        preview = self.preview
+        dt = self.config.frame_interval
+        self._extend_plan(preview.steps * dt + dt)
+        samples = np.empty((preview.steps, 2))
+        index, start = 0, -self.phase_time  # start time of plan[index] relative to now
+        for j in range(preview.steps):
+            t = (j + 1) * dt
+            while index < len(self.plan) - 1 and t >= start + self.plan[index].duration:
+                start += self.plan[index].duration
+                index += 1
+            samples[j] = self._zmp_at(self.plan[index], t - start)
+        return samples
 
     def step(self) -> Posture:
         """Advance by one frame interval and return the posture for that time."""
         dt = self.config.frame_interval
         self.time += dt
         self.phase_time += dt
-        landed = self._next_phase()
-        progress = min(self.phase_time / self.phase_duration, 1.0) if self.phase_duration > 0 else 1.0
+        landed = self._advance()
+        current = self.plan[0]
+        progress = min(self.phase_time / current.duration, 1.0) if math.isfinite(current.duration) else 1.0
         feet, swing_side, swing_height, tilt = dict(self.feet), None, 0.0, 0.0
-        if self.phase is Phase.SWING:
-            swing_side = self.swing.side
-            feet, swing_height = self._swing_feet(swing_side, self.swing_start, self.swing.pose, progress)
-            com_target = self._support_target(self.support)
+        if current.phase is Phase.SWING:
+            swing_side = current.step.side
+            feet, swing_height = self._swing_feet(swing_side, self.feet[swing_side], current.step.pose, progress)
             tilt = self.tilt_amplitude * tilt_curve(progress)
-        elif self.phase is Phase.STANDING:
-            com_target = self.com_to
+        if current.phase is Phase.START:
+            self.height = self.height_start + (self.params.root_height - self.height_start) * smooth(progress)
+        if self.preview is not None:
+            com_target = self.preview.step(self._future_zmp())
         else:
-            com_target = self.com_from + (self.com_to - self.com_from) * smooth(progress)
-            if self.phase is Phase.START:
-                self.height = self.height_start + (self.params.root_height - self.height_start) * smooth(progress)
-        solved, adjustments = self._solve_with_adjustments(feet, swing_side, swing_height, com_target, tilt)
+            com_target = self._zmp_at(current, self.phase_time)
+        support = current.support if current.support in ("l", "r") else None
+        solved, adjustments = self._solve_with_adjustments(feet, swing_side, swing_height, com_target, tilt, support)
         clips, self.pending_clips = self.pending_clips, []
         if solved is None:
             q, root, com, iterations = self.last_q, self.last_root, self.last_com, 0
@@ -377,12 +484,11 @@ class GaitGenerator:
             q, root, com, iterations = solved
             self.root_xy = root[:2, 3].copy()
             self.last_q, self.last_root, self.last_com = q, root, com
-        return Posture(self.time, dt, q.copy(), self.phase, self.support, root, feet, swing_height, com,
-                       np.array(com_target), iterations, clips, adjustments, landed, self.swing,
+        return Posture(self.time, dt, q.copy(), current.phase, current.support, root, feet, swing_height, com,
+                       np.array(com_target), iterations, clips, adjustments, landed, current.step,
                        ik_failed=solved is None)
 
-    def _solve_with_adjustments(self, feet, swing_side, swing_height, com_target, tilt):
-        support = self.support if self.support in ("l", "r") else None
+    def _solve_with_adjustments(self, feet, swing_side, swing_height, com_target, tilt, support):
         solved = self._solve(feet, swing_side, swing_height, com_target, self.root_xy, tilt, support)
         if solved is not None or swing_side is None:
             return solved, []
@@ -408,7 +514,8 @@ class GaitGenerator:
 
     def standing_posture(self) -> np.ndarray:
         """The joint angles (device order) of standing at the current feet and root height."""
-        solved = self._solve(self.feet, None, 0.0, self._between_feet(), self._between_feet())
+        middle = self._middle(self.feet)
+        solved = self._solve(self.feet, None, 0.0, middle, middle)
         return self.rest.copy() if solved is None else solved[0]
 
 

@@ -103,6 +103,7 @@ class HoapSim:
         self.lower = np.array([j.lower for j in self.joints])
         self.upper = np.array([j.upper for j in self.joints])
         self.command = stance_angles()
+        self.command_velocity = np.zeros(NUM_JOINTS)
         self.reset()
 
     def _call(self, function, *args, **kwargs):
@@ -193,22 +194,31 @@ class HoapSim:
         self._call(pybullet.resetBasePositionAndOrientation, self.robot, inertial[:3, 3].tolist(), orientation)
         self._call(pybullet.resetBaseVelocity, self.robot, [0, 0, 0], [0, 0, 0])
         self.command = q.copy()
+        self.command_velocity = np.zeros(NUM_JOINTS)
         self._apply_command()
         self._last_imu_velocity = np.zeros(3)
         self._last_imu_time = self.time
 
     def set_command(self, q: np.ndarray) -> None:
-        """Set the joint position targets (rad, device order), clamped to the joint limits."""
+        """Set the joint position targets (rad, device order) for the next tick, clamped to the limits.
+
+        Like a motor board fed one increment per 1 ms frame, the servo tracks the commanded motion:
+        the change since the previous command is its velocity target, so a moving target is followed
+        without the lag of a servo that damps towards standing still.
+        """
         q = np.asarray(q, dtype=float)
         if q.shape != (NUM_JOINTS,) or not np.all(np.isfinite(q)):
             raise ValueError(f"a command needs {NUM_JOINTS} finite joint angles")
-        self.command = np.clip(q, self.lower, self.upper)
+        q = np.clip(quantize(q), self.lower, self.upper)
+        self.command_velocity = (q - self.command) / self.config.physics_dt
+        self.command = q
         self._apply_command()
 
     def _apply_command(self) -> None:
         # Motor boards take encoder counts: the command resolution is 1/209 degree.
         self._call(pybullet.setJointMotorControlArray, self.robot, self.joint_ids, pybullet.POSITION_CONTROL,
-                   targetPositions=quantize(self.command).tolist(), forces=[j.effort for j in self.joints],
+                   targetPositions=self.command.tolist(), targetVelocities=self.command_velocity.tolist(),
+                   forces=[j.effort for j in self.joints],
                    positionGains=[self.config.position_gain] * NUM_JOINTS,
                    velocityGains=[self.config.velocity_gain] * NUM_JOINTS)
 
