@@ -102,6 +102,7 @@ class HoapSim:
         self.joints = joint_table(self.urdf_path)
         self.lower = np.array([j.lower for j in self.joints])
         self.upper = np.array([j.upper for j in self.joints])
+        self.velocity_limits = np.array([j.velocity for j in self.joints])
         self.command = stance_angles()
         self.command_velocity = np.zeros(NUM_JOINTS)
         self.reset()
@@ -210,7 +211,9 @@ class HoapSim:
         if q.shape != (NUM_JOINTS,) or not np.all(np.isfinite(q)):
             raise ValueError(f"a command needs {NUM_JOINTS} finite joint angles")
         q = np.clip(quantize(q), self.lower, self.upper)
-        self.command_velocity = (q - self.command) / self.config.physics_dt
+        # after a gap in the commands the change is a jump, not a velocity: cap it at the joints' limits
+        self.command_velocity = np.clip((q - self.command) / self.config.physics_dt, -self.velocity_limits,
+                                        self.velocity_limits)
         self.command = q
         self._apply_command()
 

@@ -1,0 +1,303 @@
+"""gait_generator: the walking gait generator of the paper's §III as a ROS 2 node.
+
+Subscribes `cmd_vel` (geometry_msgs/Twist, or TwistStamped when `stamped` is true), `footsteps`
+(nav_msgs/Path in `map`: each pose is a sole placement, its header.frame_id `l_sole` or `r_sole` says
+which foot), `balance/com_offset` (geometry_msgs/Vector3Stamped: x, y offset of the CoM target in the
+support foot's frame, m) and `balance/tilt` (std_msgs/Float64: leg-base tilt amplitude, rad), plus
+`joint_states` and `tracking/robot_pose` once at start-up to know where the feet are.
+
+Publishes one posture per `frame_interval` on `joint_targets` (trajectory_msgs/JointTrajectory: the
+21 joints, one point whose time_from_start is the time the interpolator takes to reach it: the
+paper's step-size speed control), `gait/state` (diagnostic_msgs/DiagnosticArray, one status "gait"
+with phase, support foot, parameters, clips and adjustments) and `gait/footprints`
+(visualization_msgs/MarkerArray: planned and landed footprints in `map`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3Stamped
+from nav_msgs.msg import Path
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
+
+from hoap3_walk.gait.commands import Velocity, check_velocity, parameters_for
+from hoap3_walk.gait.footsteps import FOOT_LENGTH, FOOT_WIDTH, Footstep, foot_centre
+from hoap3_walk.gait.generator import GaitGenerator, GeneratorConfig, Phase, Posture
+from hoap3_walk.gait.parameters import RANGES, GaitParameters
+from hoap3_walk.gait.planar import Pose2D
+from hoap3_walk.model.joints import JOINT_NAMES
+from hoap3_walk.nodes.convert import matrix_from_pose, pose_from_matrix
+from hoap3_walk.nodes.params import declare, refuse_non_finite
+
+BALANCE_TIMEOUT = 0.5  # s of sim time without balance messages before the gait says it is open loop
+
+
+class GaitGeneratorNode(Node):
+    """Turns velocity commands and footsteps into postures for the interpolator."""
+
+    def __init__(self) -> None:
+        super().__init__("gait_generator")
+        interval = declare(self, "frame_interval", 0.01, "time between postures (s); the paper used 60 fps",
+                           0.005, 0.05, read_only=True)
+        mode = declare(self, "com_reference", "preview", "CoM reference: 'static' (the paper: over the support "
+                       "foot) or 'preview' (ZMP preview control)", read_only=True)
+        self.stamped = declare(self, "stamped", False, "cmd_vel is TwistStamped (Nav2 in Jazzy) instead of Twist",
+                               read_only=True)
+        self.lead = declare(self, "lead_time", 0.1, "how far ahead of the simulated clock postures are sent (s): "
+                            "the interpolator's queue absorbs scheduling hiccups", 0.0, 1.0)
+        self.cmd_timeout = declare(self, "cmd_timeout", 0.5, "seconds without cmd_vel before the robot stops",
+                                   0.05, 10.0)
+        defaults = GaitParameters()
+        for name, bounds in RANGES.items():
+            declare(self, f"gait.{name}", float(getattr(defaults, name)), f"{bounds.description} ({bounds.unit})",
+                    bounds.low, bounds.high)
+        self.add_on_set_parameters_callback(refuse_non_finite)
+        if mode not in ("static", "preview"):
+            raise ValueError(f"com_reference must be 'static' or 'preview', not {mode!r}")
+        self.generator = GaitGenerator(GeneratorConfig(frame_interval=interval, com_reference=mode),
+                                       self.gait_parameters())
+        self.ready = False
+        self.joints: dict[str, float] | None = None
+        self.base: np.ndarray | None = None
+        self.last_cmd_time: float | None = None
+        self.last_balance_time: float | None = None
+        self.velocity = Velocity(0.0, 0.0, 0.0)
+        self.landed: list[Footstep] = []
+        self.clock_origin: float | None = None  # sim time at which the generator's time was zero
+        self.messages: list[str] = []
+
+        twist_type = TwistStamped if self.stamped else Twist
+        self.create_subscription(twist_type, "cmd_vel", self.on_cmd_vel, 10)
+        self.create_subscription(Path, "footsteps", self.on_footsteps, 10)
+        self.create_subscription(Vector3Stamped, "balance/com_offset", self.on_com_offset, 10)
+        self.create_subscription(Float64, "balance/tilt", self.on_tilt, 10)
+        self.create_subscription(JointState, "joint_states", self.on_joint_states, 10)
+        self.create_subscription(PoseStamped, "tracking/robot_pose", self.on_robot_pose, 10)
+        self.targets_pub = self.create_publisher(JointTrajectory, "joint_targets", 50)
+        self.state_pub = self.create_publisher(DiagnosticArray, "gait/state", 10)
+        self.footprints_pub = self.create_publisher(MarkerArray, "gait/footprints", 10)
+        self.create_timer(interval, self.on_frame)
+        self.add_on_set_parameters_callback(self.on_parameters)
+
+    # --- parameters ---------------------------------------------------------------------------------
+
+    def gait_parameters(self, overrides: dict[str, float] | None = None) -> GaitParameters:
+        """The gait parameters of the node's `gait.*` parameters (with pending overrides)."""
+        values = {name: self.get_parameter(f"gait.{name}").value for name in RANGES}
+        values.update(overrides or {})
+        return GaitParameters(**values)
+
+    def on_parameters(self, parameters) -> object:
+        """Apply changed `gait.*` parameters to the walk in progress."""
+        from rcl_interfaces.msg import SetParametersResult
+
+        overrides = {p.name[5:]: p.value for p in parameters if p.name.startswith("gait.")}
+        if overrides:
+            base = self.gait_parameters(overrides)
+            self.generator.set_parameters(parameters_for(self.velocity, base) if not self.velocity.is_zero else base)
+        return SetParametersResult(successful=True)
+
+    # --- inputs -------------------------------------------------------------------------------------
+
+    def now(self) -> float:
+        """Simulated time (s)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def on_cmd_vel(self, msg) -> None:
+        """Walk at the commanded velocity; bad commands are refused and change nothing."""
+        twist = msg.twist if self.stamped else msg
+        velocity = Velocity(twist.linear.x, twist.linear.y, twist.angular.z)
+        reason = check_velocity(velocity)
+        if reason:
+            self.get_logger().warn(reason, throttle_duration_sec=1.0)
+            self.messages.append(reason)
+            return
+        self.last_cmd_time = self.now()
+        if velocity == self.velocity:
+            return
+        self.velocity = velocity
+        if velocity.is_zero:
+            self.generator.request_stop()
+        else:
+            self.generator.set_parameters(parameters_for(velocity, self.gait_parameters()))
+
+    def on_footsteps(self, msg: Path) -> None:
+        """Queue explicit sole placements; an empty path stops the walk. A bad path is refused whole."""
+        steps = []
+        for i, stamped in enumerate(msg.poses):
+            side = {"l_sole": "l", "r_sole": "r"}.get(stamped.header.frame_id)
+            p = stamped.pose
+            values = [p.position.x, p.position.y, p.orientation.z, p.orientation.w]
+            if side is None or not all(math.isfinite(v) for v in values):
+                reason = (f"footsteps refused: pose {i} needs header.frame_id 'l_sole' or 'r_sole' and finite "
+                          f"numbers (got {stamped.header.frame_id!r})")
+                self.get_logger().warn(reason)
+                self.messages.append(reason)
+                return
+            steps.append(Footstep(side, Pose2D.from_matrix(matrix_from_pose(p))))
+        if not steps:
+            self.generator.request_stop()
+            return
+        self.velocity = Velocity(0.0, 0.0, 0.0)
+        self.last_cmd_time = None
+        self.generator.add_footsteps(steps)
+
+    def on_com_offset(self, msg: Vector3Stamped) -> None:
+        """The balance controller's CoM offset (m, support-foot frame)."""
+        offset = np.array([msg.vector.x, msg.vector.y])
+        if not np.all(np.isfinite(offset)) or np.max(np.abs(offset)) > FOOT_LENGTH / 2:
+            self.get_logger().warn(f"balance/com_offset refused: {offset} is not finite or beyond the foot",
+                                   throttle_duration_sec=1.0)
+            return
+        self.generator.com_offset = offset
+        self.last_balance_time = self.now()
+
+    def on_tilt(self, msg: Float64) -> None:
+        """The balance controller's leg-base tilt amplitude (rad)."""
+        if not math.isfinite(msg.data) or abs(msg.data) > math.radians(10.0):
+            self.get_logger().warn(f"balance/tilt refused: {msg.data} rad", throttle_duration_sec=1.0)
+            return
+        self.generator.tilt_amplitude = msg.data
+        self.last_balance_time = self.now()
+
+    def on_joint_states(self, msg: JointState) -> None:
+        """Remember the joints until the generator has started from them."""
+        if not self.ready and len(msg.name) == len(msg.position):
+            self.joints = dict(zip(msg.name, msg.position, strict=True))
+
+    def on_robot_pose(self, msg: PoseStamped) -> None:
+        """Remember the base pose until the generator has started from it."""
+        if not self.ready:
+            self.base = matrix_from_pose(msg.pose)
+
+    # --- the frame loop -----------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Put the generator's feet where the robot's are (forward kinematics of the measured joints)."""
+        model = self.generator.model
+        poses = model.link_poses(self.joints, self.base)
+        left, right = (Pose2D.from_matrix(poses[f"{s}_sole"]) for s in ("l", "r"))
+        self.generator.reset(left, right, root_height=float(self.base[2, 3]))
+        self.ready = True
+        self.get_logger().info(f"standing with soles at {left} and {right}")
+
+    def on_frame(self) -> None:
+        """Produce and publish the next posture."""
+        if not self.ready:
+            if self.joints is None or self.base is None:
+                return
+            self.start()
+        now = self.now()
+        if self.last_cmd_time is not None and now - self.last_cmd_time > self.cmd_timeout and not self.velocity.is_zero:
+            self.get_logger().info("no cmd_vel for cmd_timeout: stopping")
+            self.velocity = Velocity(0.0, 0.0, 0.0)
+            self.generator.request_stop()
+        balance_live = self.last_balance_time is not None and now - self.last_balance_time < BALANCE_TIMEOUT
+        if not balance_live:
+            self.generator.com_offset = np.zeros(2)
+            self.generator.tilt_amplitude = 0.0
+        if self.clock_origin is None:
+            self.clock_origin = now - self.generator.time
+        # Postures run `lead_time` ahead of the clock; at most a few per call so a stall does not burst.
+        for _ in range(5):
+            if self.generator.time >= now - self.clock_origin + self.lead:
+                break
+            posture = self.generator.step()
+            self.publish_posture(posture)
+            if posture.landed is not None:
+                self.landed = [*self.landed[-39:], posture.landed]
+            self.publish_state(posture, balance_live)
+            if posture.landed is not None or round(posture.time / self.generator.config.frame_interval) % 10 == 0:
+                self.publish_footprints(posture)
+
+    def publish_posture(self, posture: Posture) -> None:
+        """One posture on joint_targets; time_from_start is the time to reach it."""
+        msg = JointTrajectory(joint_names=list(JOINT_NAMES))
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.points = [JointTrajectoryPoint(positions=posture.q.tolist(),
+                                           time_from_start=Duration(seconds=posture.duration).to_msg())]
+        self.targets_pub.publish(msg)
+
+    def publish_state(self, posture: Posture, balance_live: bool) -> None:
+        """Phase, support, parameters, and every clip and adjustment (never silent)."""
+        p = self.generator.params
+        values = {"phase": posture.phase.value, "support": posture.support, "steps": str(self.generator.steps_taken),
+                  "balance": "closed loop" if balance_live else "open loop (no balance_controller)",
+                  "com_iterations": str(posture.com_iterations),
+                  "com_target": f"{posture.com_target[0]:.4f} {posture.com_target[1]:.4f}",
+                  "com": f"{posture.com[0]:.4f} {posture.com[1]:.4f} {posture.com[2]:.4f}"}
+        for name in RANGES:
+            values[f"param.{name}"] = f"{getattr(p, name):.4g}"
+        for clip in posture.clips:
+            values[f"clip.{clip.parameter}"] = f"asked {clip.asked:.4g} given {clip.given:.4g}: {clip.reason}"
+        for adjustment in posture.adjustments:
+            values[f"adjust.{adjustment.kind}"] = f"{adjustment.amount:g}: {adjustment.reason}"
+        for message in self.messages:
+            values.setdefault("refused", message)
+        self.messages.clear()
+        if posture.planned is not None:
+            values["planned"] = f"{posture.planned.side} {posture.planned.pose.x:.4f} {posture.planned.pose.y:.4f} " \
+                                f"{posture.planned.pose.yaw:.4f}"
+        if posture.landed is not None:
+            values["landed"] = f"{posture.landed.side} {posture.landed.pose.x:.4f} {posture.landed.pose.y:.4f} " \
+                               f"{posture.landed.pose.yaw:.4f}"
+        level = DiagnosticStatus.OK
+        if posture.clips or posture.adjustments:
+            level = DiagnosticStatus.WARN
+        if posture.ik_failed:
+            level = DiagnosticStatus.ERROR
+        status = DiagnosticStatus(level=level, name="gait", hardware_id="hoap3",
+                                  message=posture.phase.value if posture.phase is not Phase.SWING
+                                  else f"swing, support {posture.support}",
+                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.state_pub.publish(msg)
+
+    def publish_footprints(self, posture: Posture) -> None:
+        """Landed footprints (grey) and the planned one (blue) as foot-sized boxes in `map`."""
+        markers = MarkerArray()
+        stamp = self.get_clock().now().to_msg()
+        shown = [("landed", s) for s in self.landed]
+        if posture.planned is not None:
+            shown.append(("planned", posture.planned))
+        markers.markers.append(Marker(action=Marker.DELETEALL))
+        for i, (kind, step) in enumerate(shown):
+            centre = foot_centre(step.side, step.pose)
+            marker = Marker(ns=kind, id=i, type=Marker.CUBE, action=Marker.ADD)
+            marker.header.stamp, marker.header.frame_id = stamp, "map"
+            marker.pose = pose_from_matrix(centre.matrix(0.002))
+            marker.scale.x, marker.scale.y, marker.scale.z = FOOT_LENGTH, FOOT_WIDTH, 0.004
+            marker.color.a = 0.8
+            marker.color.r, marker.color.g, marker.color.b = (0.2, 0.4, 1.0) if kind == "planned" else (0.5, 0.5, 0.5)
+            markers.markers.append(marker)
+        self.footprints_pub.publish(markers)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run gait_generator until Ctrl-C."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = GaitGeneratorNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
