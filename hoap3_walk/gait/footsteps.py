@@ -68,7 +68,7 @@ def nominal_step(support_side: str, support: Pose2D, params: GaitParameters, fra
     half_width = params.foot_width / 2
     pivot = support.compose(Pose2D(0.0, sign * half_width, 0.0))
     turned = pivot.compose(Pose2D(0.0, 0.0, fraction * turn))
-    target = turned.compose(Pose2D(fraction * params.step_length, sign * (half_width + fraction * lateral), 0.0))
+    target = turned.compose(Pose2D(fraction * params.step_length, sign * half_width + fraction * lateral, 0.0))
     return Footstep(swing, target)
 
 

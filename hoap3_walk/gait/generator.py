@@ -332,7 +332,7 @@ class GaitGenerator:
                 else:
                     step = nominal_step(support, feet[support], p, 0.0)  # close the feet
                 centre = self._centre(support, feet)
-                nxt = PlannedPhase(Phase.SWING, swing_time, support, centre, centre, step, from_queue)
+                nxt = PlannedPhase(Phase.SWING, swing_time, support, centre, centre, step, from_queue=from_queue)
             elif last.phase is Phase.SWING:
                 if self._wants_to_move(queued) or not self._together(feet, p.foot_width):
                     support = last.step.side
@@ -430,10 +430,10 @@ class GaitGenerator:
             self.steps_taken += 1
         if current.phase is Phase.RETURN:
             self.stop_requested = False
+        if len(self.plan) == 1:  # the static CoM reference plans no further than the current phase
+            self._extend_plan(current.duration - self.phase_time + self.config.frame_interval)
         self.phase_time -= current.duration
         self.plan.pop(0)
-        if not self.plan:
-            self._extend_plan(self.config.frame_interval)
         self._begin_current()
         return landed
 
