@@ -44,6 +44,15 @@ from hoap3_walk.resources import urdf_path
 from hoap3_walk.sim.robot import stance_angles
 
 
+def rigid_inverse(transform: np.ndarray) -> np.ndarray:
+    """Inverse of a rigid 4x4 transform (transpose the rotation), cheaper than a general inverse."""
+    inverse = np.eye(4)
+    rotation_t = transform[:3, :3].T
+    inverse[:3, :3] = rotation_t
+    inverse[:3, 3] = -rotation_t @ transform[:3, 3]
+    return inverse
+
+
 class Phase(enum.Enum):
     """What the generator is doing."""
 
@@ -149,6 +158,7 @@ class GaitGenerator:
         self.height_start = self.height
         middle = self._middle(self.feet)
         self.root_xy = middle.copy()
+        self.last_target: np.ndarray | None = None
         self.last_q = self.rest.copy()
         self.last_root = np.eye(4)
         self.last_com = np.zeros(3)
@@ -218,7 +228,7 @@ class GaitGenerator:
         iterations = 0
         while iterations < self.config.max_com_iterations:
             iterations += 1
-            inverse = np.linalg.inv(root)
+            inverse = rigid_inverse(root)
             for side in ("l", "r"):
                 result = self.ik[side].solve(inverse @ soles[side])
                 if not result.ok:
@@ -250,7 +260,7 @@ class GaitGenerator:
         tilted = root.copy()
         tilted[:3, :3] = rotation @ root[:3, :3]
         tilted[:3, 3] = rotation @ (root[:3, 3] - ankle[:3]) + ankle[:3]
-        inverse = np.linalg.inv(tilted)
+        inverse = rigid_inverse(tilted)
         legs = {}
         for side in ("l", "r"):
             result = self.ik[side].solve(inverse @ soles[side])
@@ -442,18 +452,26 @@ class GaitGenerator:
         return planned.zmp_from + (planned.zmp_to - planned.zmp_from) * smooth(progress)
 
     def _future_zmp(self) -> np.ndarray:
-        """The ZMP reference at the next preview samples, from the plan."""
+        """The ZMP reference at the next preview samples, from the plan (vectorised per phase)."""
         preview = self.preview
         dt = self.config.frame_interval
         self._extend_plan(preview.steps * dt + dt)
+        times = np.arange(1, preview.steps + 1) * dt
         samples = np.empty((preview.steps, 2))
-        index, start = 0, -self.phase_time  # start time of plan[index] relative to now
-        for j in range(preview.steps):
-            t = (j + 1) * dt
-            while index < len(self.plan) - 1 and t >= start + self.plan[index].duration:
-                start += self.plan[index].duration
-                index += 1
-            samples[j] = self._zmp_at(self.plan[index], t - start)
+        start = -self.phase_time  # start time of the phase relative to now
+        for i, planned in enumerate(self.plan):
+            end = start + planned.duration
+            mask = times >= start if i == len(self.plan) - 1 else (times >= start) & (times < end)
+            if i == 0:
+                mask = times < end if len(self.plan) > 1 else np.ones_like(times, dtype=bool)
+            if np.any(mask):
+                if math.isfinite(planned.duration):
+                    progress = np.clip((times[mask] - start) / planned.duration, 0.0, 1.0)
+                    blend = 0.5 - 0.5 * np.cos(np.pi * progress)
+                else:
+                    blend = np.ones(int(mask.sum()))
+                samples[mask] = planned.zmp_from + np.outer(blend, planned.zmp_to - planned.zmp_from)
+            start = end
         return samples
 
     def step(self) -> Posture:
@@ -489,7 +507,10 @@ class GaitGenerator:
                        ik_failed=solved is None)
 
     def _solve_with_adjustments(self, feet, swing_side, swing_height, com_target, tilt, support):
-        solved = self._solve(feet, swing_side, swing_height, com_target, self.root_xy, tilt, support)
+        # warm start: the previous frame's root moved by how much the CoM target moved
+        start_xy = self.root_xy + (com_target - self.last_target) if self.last_target is not None else self.root_xy
+        self.last_target = np.array(com_target, dtype=float)
+        solved = self._solve(feet, swing_side, swing_height, com_target, start_xy, tilt, support)
         if solved is not None or swing_side is None:
             return solved, []
         # The paper's on-the-fly adjustment of the stepping foot: turn it back towards the support foot

@@ -1,0 +1,84 @@
+"""`hoap3-walk bench walk`: headless walking scenarios in pybullet through the core (no ROS).
+
+Reference: a real HOAP-3 LIPM walking configuration (mc-hoap3) walks at about 0.06 m/s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+from hoap3_walk.gait.generator import GaitGenerator, Phase
+from hoap3_walk.gait.planar import Pose2D
+from hoap3_walk.sim.closed_loop import ClosedLoop, placement_errors
+from hoap3_walk.sim.robot import HoapSim
+
+REFERENCE_SPEED = 0.06  # m/s, mc-hoap3 LIPM walking (hoap3_facts.md)
+
+
+def walk_scenario(name: str, steps: int, **params: float) -> dict:
+    """Walk `steps` steps with the given gait parameters, then stop; report placement and speed."""
+    generator = GaitGenerator()
+    width = generator.params.foot_width
+    generator.reset(Pose2D(0.0, width / 2, 0.0), Pose2D(0.0, -width / 2, 0.0))
+    sim = HoapSim()
+    try:
+        loop = ClosedLoop(sim, generator)
+        loop.start_standing()
+        start_pose, start_time = Pose2D.from_matrix(sim.base_pose()), sim.time
+        generator.set_parameters(generator.params.with_changes(**params))
+        record = loop.run(steps * generator.params.step_duration + 5.0, until=lambda: generator.steps_taken >= steps)
+        end_pose, end_time = Pose2D.from_matrix(sim.base_pose()), sim.time
+        if not record.fell:
+            generator.request_stop()
+            loop.run(5.0, until=lambda: generator.phase is Phase.STANDING)
+            record.fell = sim.has_fallen()
+        rms, worst, worst_yaw = placement_errors(record.landings)
+        elapsed = max(end_time - start_time, 1e-9)
+        return {"name": name, "steps": generator.steps_taken, "fell": record.fell,
+                "speed_mps": start_pose.distance(end_pose) / elapsed,
+                "turn_rate_dps": math.degrees(abs(end_pose.yaw - start_pose.yaw)) / elapsed,
+                "foot_placement_rms_m": rms, "foot_placement_max_m": worst,
+                "foot_placement_max_yaw_rad": worst_yaw, "clips": len(record.clips), **params}
+    finally:
+        sim.close()
+
+
+def run(args: argparse.Namespace) -> dict:
+    """Scenarios, then the fastest forward speed and turn rate that keep 30 steps on the feet."""
+    start = time.perf_counter()
+    steps = 6 if args.quick else 20
+    scenarios = [walk_scenario("forward", steps, step_length=0.04),
+                 walk_scenario("backward", steps, step_length=-0.03),
+                 walk_scenario("turn_left", steps, turn_angle=math.radians(15.0)),
+                 walk_scenario("turn_right", steps, turn_angle=-math.radians(15.0)),
+                 walk_scenario("side_left", steps, lateral_step=0.0125),
+                 walk_scenario("side_right", steps, lateral_step=-0.0125),
+                 walk_scenario("arc", steps, step_length=0.03, turn_angle=math.radians(10.0))]
+    long_walk = 8 if args.quick else 30
+    candidates = [(0.04, 0.8), (0.05, 0.8), (0.04, 0.6), (0.05, 0.7), (0.055, 0.7), (0.05, 0.6),
+                  (0.055, 0.6), (0.06, 0.6), (0.05, 0.5), (0.06, 0.5)]
+    speed_trials = []
+    for length, duration in sorted(candidates, key=lambda c: c[0] / c[1]):
+        trial = walk_scenario(f"speed_{length / duration:.3f}", long_walk, step_length=length,
+                              step_duration=duration)
+        speed_trials.append(trial)
+    stable = [t for t in speed_trials if not t["fell"] and t["steps"] >= long_walk]
+    turn_trials = []
+    for duration in (0.8, 0.6, 0.5):
+        turn_trials.append(walk_scenario(f"turn_{duration}", long_walk, turn_angle=math.radians(16.0),
+                                         step_duration=duration))
+    stable_turns = [t for t in turn_trials if not t["fell"] and t["steps"] >= long_walk]
+    placements = [s["foot_placement_rms_m"] for s in scenarios if not s["fell"]]
+    return {
+        "scenarios": scenarios,
+        "speed_trials": speed_trials,
+        "turn_trials": turn_trials,
+        "max_stable_forward_speed_mps": max((t["speed_mps"] for t in stable), default=0.0),
+        "max_turn_rate_dps": max((t["turn_rate_dps"] for t in stable_turns), default=0.0),
+        "foot_placement_rms_m": max(placements, default=0.0),
+        "reference_speed_mps": REFERENCE_SPEED,
+        "steps_per_stability_trial": long_walk,
+        "wall_time_s": time.perf_counter() - start,
+    }
