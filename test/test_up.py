@@ -1,0 +1,290 @@
+"""`hoap3-walk up` over real DDS (nodes seen in the graph, nothing left after Ctrl-C) and the launch file."""
+
+import contextlib
+import os
+import py_compile
+import runpy
+import signal
+import subprocess
+import sys
+import threading
+import types
+from pathlib import Path
+
+import pytest
+from ament_index_python.packages import get_package_share_directory
+from conftest import wait_until
+
+from hoap3_walk.commands.up import UpError, choose_nodes, parameter_file
+from hoap3_walk.supervisor.graph import GRAPH_NODES, executables_directory, installed_executables
+from hoap3_walk.supervisor.process import group_members
+
+ROOT = Path(__file__).resolve().parents[1]
+HOAP3_WALK = str(Path(sys.prefix) / "bin" / "hoap3-walk")  # the installed console script
+
+
+class Up:
+    """`hoap3-walk up ...` as a process of its own, its output collected."""
+
+    def __init__(self, *args: str, cwd: Path) -> None:
+        self.process = subprocess.Popen([HOAP3_WALK, "up", *args], cwd=cwd, stdout=subprocess.PIPE,
+                                        stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        self.lines: list[str] = []
+        self.reader = threading.Thread(target=lambda: self.lines.extend(self.process.stdout), daemon=True)
+        self.reader.start()
+
+    @property
+    def output(self) -> str:
+        return "".join(self.lines)
+
+    def started(self) -> dict[str, int]:
+        """Node name -> pid, from the "[up] started NAME (pid N)" lines."""
+        pids = {}
+        for line in list(self.lines):
+            if line.startswith("[up] started "):
+                name, pid = line.split()[2], line.split("(pid ")[1].rstrip(")\n")
+                pids[name] = int(pid)
+        return pids
+
+    def finish(self, timeout: float = 60.0) -> int:
+        code = self.process.wait(timeout)
+        self.reader.join(5)
+        return code
+
+    def kill(self) -> None:
+        if self.process.poll() is None:
+            os.killpg(self.process.pid, signal.SIGKILL)
+            self.process.wait()
+        for pid in self.started().values():  # do not leave nodes behind when a test failed
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(pid, signal.SIGKILL)
+
+
+@pytest.fixture
+def up(tmp_path):
+    started = []
+
+    def start(*args: str) -> Up:
+        process = Up(*args, cwd=tmp_path)
+        started.append(process)
+        return process
+
+    yield start
+    for process in started:
+        process.kill()
+
+
+def processes_mentioning(text: str) -> list[int]:
+    """Live (not zombie) processes whose command line contains `text`."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if text in cmdline and state not in ("Z", "X"):
+            found.append(int(entry.name))
+    return found
+
+
+def params_file(tmp_path: Path, recorder_output: str) -> Path:
+    # world_file none: an empty floor, so the test does not depend on config/world.yaml
+    path = tmp_path / "test_params.yaml"
+    path.write_text(f"""
+/**/robot_sim:
+  ros__parameters:
+    world_file: none
+/**/recorder:
+  ros__parameters:
+    output: {recorder_output}
+""")
+    return path
+
+
+def assert_nothing_left(process: Up, params: Path) -> None:
+    pids = process.started()
+    assert pids, process.output
+    for name, pid in pids.items():
+        assert group_members(pid) == [], f"{name}'s process group {pid} is still running"
+    assert processes_mentioning(str(params)) == [], "a process started with the test's parameter file is left"
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM])
+def test_up_starts_each_node_as_a_process_sees_them_in_the_graph_and_leaves_nothing(up, listener, tmp_path,
+                                                                                      stop_signal):
+    bag = tmp_path / "run.mcap"
+    params = params_file(tmp_path, str(bag))
+    process = up("--nodes", "robot_sim,recorder", "--params", str(params))
+    node = listener("up_test", sim_time=False)
+    assert wait_until(lambda: {"robot_sim", "recorder"} <= set(node.get_node_names()), 90), process.output
+    pids = process.started()
+    assert set(pids) == {"robot_sim", "recorder"} and len(set(pids.values())) == 2  # one process each
+    assert wait_until(lambda: "[robot_sim] " in process.output and "[recorder] " in process.output, 30)
+    process.process.send_signal(stop_signal)  # what Ctrl-C in its terminal does
+    assert process.finish() == 0, process.output
+    assert "[up] robot_sim exited with code 0" in process.output
+    assert "[up] recorder exited with code 0" in process.output
+    assert_nothing_left(process, params)
+    assert bag.stat().st_size > 0  # the recorder was stopped cleanly and closed its file
+
+
+@pytest.mark.ros
+def test_up_default_starts_every_installed_graph_node(up, listener, tmp_path):
+    params = params_file(tmp_path, str(tmp_path / "run.mcap"))
+    process = up("--params", str(params))
+    installed = [n for n in GRAPH_NODES if n in installed_executables()]
+    assert wait_until(lambda: set(process.started()) == set(installed), 60), process.output
+    node = listener("up_default", sim_time=False)
+    assert wait_until(lambda: set(installed) <= set(node.get_node_names()), 120), (
+        process.output, node.get_node_names())
+    missing = [n for n in GRAPH_NODES if n not in installed]
+    if missing:
+        assert f"[up] skipping {', '.join(missing)}: not installed yet" in process.output
+    process.process.send_signal(signal.SIGINT)
+    assert process.finish(timeout=90) == 0, process.output
+    assert_nothing_left(process, params)
+
+
+@pytest.mark.ros
+def test_a_failing_node_is_reported_and_the_others_keep_running(up, listener, tmp_path):
+    params = params_file(tmp_path, "/proc/no-such-dir/run.mcap")  # the recorder cannot write there
+    process = up("--nodes", "robot_sim,recorder", "--params", str(params))
+    assert wait_until(lambda: "[up] recorder exited with code 1" in process.output, 90), process.output
+    node = listener("up_failing", sim_time=False)
+    assert wait_until(lambda: "robot_sim" in node.get_node_names(), 60), process.output
+    assert process.process.poll() is None
+    process.process.send_signal(signal.SIGINT)
+    assert process.finish() == 0
+    assert_nothing_left(process, params)
+
+
+@pytest.mark.ros
+def test_exit_on_failure_stops_everything(up, tmp_path):
+    params = params_file(tmp_path, "/proc/no-such-dir/run.mcap")
+    process = up("--nodes", "robot_sim,recorder", "--params", str(params), "--exit-on-failure")
+    assert process.finish(timeout=120) == 1, process.output
+    assert "[up] recorder failed: stopping everything (--exit-on-failure)" in process.output
+    assert_nothing_left(process, params)
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--nodes", "robot_sim,no_such_node"], "no_such_node: no such installed node; installed: "),
+    (["--nodes", "teleop_keyboard"], "teleop_keyboard reads keys from a terminal"),
+    (["--nodes", "robot_sim,robot_sim"], "robot_sim given twice"),
+    (["--nodes", "robot_sim,,recorder"], "empty node name"),
+    (["--params", "/no/such/params.yaml"], "parameter file /no/such/params.yaml: no such file"),
+    (["--sigint-timeout", "-1"], "timeouts must be >= 0 s"),
+])
+def test_bad_up_options_are_refused_with_a_reason(tmp_path, args, message):
+    result = subprocess.run([HOAP3_WALK, "up", *args], cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert "[up] started" not in result.stdout
+
+
+@pytest.mark.parametrize(("content", "message"), [
+    ("a: [1, 2\n", "not valid YAML"),
+    ("- robot_sim\n", "must be a mapping of node names to ros__parameters"),
+    ("", "must be a mapping"),
+])
+def test_bad_parameter_files_are_refused(tmp_path, content, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text(content)
+    with pytest.raises(UpError, match=message):
+        parameter_file(str(path))
+
+
+def test_default_parameter_file_is_the_packaged_one():
+    assert parameter_file("").name == "hoap3_walk.yaml"
+    assert parameter_file("").parent.name == "config"
+
+
+def test_default_node_list_skips_what_is_not_installed_and_says_so():
+    notes = []
+    chosen = choose_nodes("", ["recorder", "robot_sim", "teleop_joy"], notes.append)
+    assert chosen == ["robot_sim", "recorder"]  # graph order: the clock's owner first, the recorder last
+    assert notes == ["skipping interpolator, gait_generator, balance_controller, planner, path_follower: "
+                     "not installed yet"]
+    assert choose_nodes("teleop_joy,robot_sim", ["robot_sim", "teleop_joy"], notes.append) == ["teleop_joy",
+                                                                                                 "robot_sim"]
+
+
+# --- the launch file, with stand-ins for launch and launch_ros (they are not on PyPI) ---------------
+
+
+class Recorded:
+    """A stand-in launch action that keeps its arguments."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        self.args, self.kwargs = args, kwargs
+
+
+class Substitution:
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def perform(self, context: dict) -> str:
+        return context[self.name]
+
+
+def fake_launch_modules(monkeypatch) -> None:
+    modules = {
+        "launch": {"LaunchDescription": Recorded},
+        "launch.actions": {name: type(name, (Recorded,), {})
+                           for name in ("DeclareLaunchArgument", "LogInfo", "OpaqueFunction")},
+        "launch.substitutions": {"LaunchConfiguration": Substitution},
+        "launch_ros": {},
+        "launch_ros.actions": {"Node": type("Node", (Recorded,), {})},
+    }
+    for name, attributes in modules.items():
+        module = types.ModuleType(name)
+        for key, value in attributes.items():
+            setattr(module, key, value)
+        monkeypatch.setitem(sys.modules, name, module)
+
+
+def launch(monkeypatch, **arguments: str) -> tuple[list[Recorded], dict]:
+    """Run the launch file's description with stand-ins; return the actions it makes and the context."""
+    fake_launch_modules(monkeypatch)
+    file = runpy.run_path(str(ROOT / "launch" / "hoap3_walk.launch.py"))
+    description = file["generate_launch_description"]()
+    entities = description.args[0]
+    context = {e.args[0]: e.kwargs["default_value"] for e in entities if type(e).__name__ == "DeclareLaunchArgument"}
+    context.update(arguments)
+    opaque = next(e for e in entities if type(e).__name__ == "OpaqueFunction")
+    return opaque.kwargs["function"](context), context
+
+
+def test_launch_file_compiles():
+    py_compile.compile(str(ROOT / "launch" / "hoap3_walk.launch.py"), doraise=True)
+
+
+def test_launch_file_starts_what_up_starts_with_the_same_parameter_file(monkeypatch):
+    actions, context = launch(monkeypatch)
+    nodes = [a for a in actions if type(a).__name__ == "Node"]
+    installed = installed_executables(executables_directory())
+    assert [n.kwargs["executable"] for n in nodes] == choose_nodes("", installed, lambda _: None)
+    for node in nodes:
+        assert node.kwargs["package"] == "hoap3_walk" and node.kwargs["name"] == node.kwargs["executable"]
+        assert node.kwargs["parameters"] == [context["params_file"]]
+        assert "namespace" not in node.kwargs
+    share = Path(get_package_share_directory("hoap3_walk"))
+    assert Path(context["params_file"]) == share / "config" / "hoap3_walk.yaml"
+    assert Path(context["params_file"]).is_file()
+    skipped = [a for a in actions if type(a).__name__ == "LogInfo"]
+    missing = [n for n in GRAPH_NODES if n not in installed]
+    assert [a.kwargs["msg"] for a in skipped] == ([f"skipping {', '.join(missing)}: not installed"] if missing else [])
+
+
+def test_launch_file_arguments_choose_nodes_namespace_and_parameters(monkeypatch, tmp_path):
+    actions, _ = launch(monkeypatch, nodes="robot_sim, recorder", namespace="/hoap3", params_file="/p.yaml")
+    assert [(a.kwargs["executable"], a.kwargs["namespace"], a.kwargs["parameters"]) for a in actions] == [
+        ("robot_sim", "/hoap3", ["/p.yaml"]), ("recorder", "/hoap3", ["/p.yaml"])]
+    with pytest.raises(RuntimeError, match="teleop_keyboard cannot be launched"):
+        launch(monkeypatch, nodes="robot_sim,teleop_keyboard")
+    with pytest.raises(RuntimeError, match="no_such_node cannot be launched"):
+        launch(monkeypatch, nodes="no_such_node")
