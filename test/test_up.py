@@ -288,3 +288,42 @@ def test_launch_file_arguments_choose_nodes_namespace_and_parameters(monkeypatch
         launch(monkeypatch, nodes="robot_sim,teleop_keyboard")
     with pytest.raises(RuntimeError, match="no_such_node cannot be launched"):
         launch(monkeypatch, nodes="no_such_node")
+
+
+# --- the Foxglove layout for recorded runs ------------------------------------------------------------
+
+
+def layout_panels(node) -> list[str]:
+    """Panel ids in a Foxglove layout tree (a panel id, or a split with `first` and `second`)."""
+    if isinstance(node, str):
+        return [node]
+    return layout_panels(node["first"]) + layout_panels(node["second"])
+
+
+def test_foxglove_layout_shows_the_robot_and_plots_the_recorded_topics():
+    import json
+
+    from hoap3_walk.model.joints import JOINT_NAMES
+    from hoap3_walk.sim.robot import FSR_LINKS
+
+    layout = json.loads((ROOT / "config" / "foxglove_layout.json").read_text())
+    assert {"configById", "layout", "globalVariables", "userNodes", "playbackConfig"} <= set(layout)
+    config = layout["configById"]
+    panels = layout_panels(layout["layout"])
+    for panel in list(panels):
+        if panel.startswith("Tab!"):
+            panels += [p for tab in config[panel]["tabs"] for p in layout_panels(tab["layout"])]
+    assert set(panels) == set(config)  # every panel is placed, and every placed panel is configured
+    robot = config["3D!robot"]
+    urdf = [layer for layer in robot["layers"].values() if layer["layerId"] == "foxglove.Urdf"]
+    assert len(urdf) == 1 and urdf[0]["sourceType"] == "topic"
+    assert urdf[0]["topic"] == "/robot_description" and robot["followTf"] == "base_link"
+    paths = {p["value"]: p["label"] for panel, c in config.items() if panel.startswith("Plot!") for p in c["paths"]}
+    topics = {value.split(".")[0] for value in paths}
+    assert {"/cop", "/foot_pressure", "/joint_states", "/imu/data_raw"} <= topics
+    for value, label in paths.items():  # the labels name the right array elements
+        if value.startswith("/joint_states.position["):
+            assert JOINT_NAMES[int(value.split("[")[1].rstrip("]"))] == label
+        if value.startswith("/foot_pressure.data["):
+            assert FSR_LINKS[int(value.split("[")[1].rstrip("]"))].replace("_fsr_", " ") == label
+    assert sum(v.startswith("/foot_pressure.data[") for v in paths) == 8
