@@ -8,6 +8,7 @@ the next one, and the last posture is held when commands stop.
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 import time
@@ -16,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -49,6 +51,11 @@ class RobotSim(Node):
                                        "simulated seconds per wall second; 0 runs as fast as the machine goes", 0.0,
                                        100.0)
         gui = declare(self, "gui", False, "open the pybullet GUI (needs a display)", read_only=True)
+        self.wait_for_commands = declare(self, "wait_for_commands", True, "lockstep: once joint_commands arrive, "
+                                         "simulated time waits for the next ones instead of running ahead",
+                                         read_only=True)
+        self.command_wait = declare(self, "command_wait", 0.5, "longest wall time (s) the lockstep waits before "
+                                    "holding the last posture", 0.0, 10.0, read_only=True)
         world_file = declare(self, "world_file", "", "obstacles and start pose (YAML); empty: the package's "
                              "config/world.yaml; 'none': an empty floor", read_only=True)
         urdf_file = declare(self, "urdf_file", "", "robot URDF; empty: the package's urdf/hoap3.urdf", read_only=True)
@@ -81,6 +88,8 @@ class RobotSim(Node):
 
         self.periods = {name: max(1, round(1.0 / (rate * self.physics_dt))) for name, rate in rates.items()}
         self.lock = threading.Lock()
+        self.arrived = threading.Condition()
+        self.last_arrival = -math.inf  # wall time of the last joint_commands batch
         self.commands: deque[np.ndarray] = deque()
         self.ticks_applied = 0
         self.ticks_dropped = 0
@@ -94,6 +103,7 @@ class RobotSim(Node):
         self.pose_pub = self.create_publisher(PoseStamped, "tracking/robot_pose", SENSOR_DEPTH)
         self.obstacles_pub = self.create_publisher(MarkerArray, "tracking/obstacles", LATCHED)
         self.description_pub = self.create_publisher(String, "robot_description", LATCHED)
+        self.status_pub = self.create_publisher(DiagnosticArray, "robot_sim/status", 10)
         self.create_subscription(JointTrajectory, "joint_commands", self.on_commands, 20)
         self.create_service(Trigger, "reset", self.on_reset)
 
@@ -138,14 +148,18 @@ class RobotSim(Node):
                                    throttle_duration_sec=2.0)
         with self.lock:
             self.commands.extend(clamped)
+            self.last_arrival = time.monotonic()
             while len(self.commands) > MAX_BUFFERED_TICKS:
                 self.commands.popleft()
                 self.ticks_dropped += 1
+        with self.arrived:
+            self.arrived.notify_all()
 
     def on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Stand the robot at its start pose again and forget queued commands."""
         with self.lock:
             self.commands.clear()
+            self.last_arrival = -math.inf
             self.sim.reset(*self.start)
         response.success = True
         response.message = f"robot standing at {self.start}"
@@ -159,6 +173,15 @@ class RobotSim(Node):
         batch = max(1, round(0.005 / self.physics_dt))
         wall_start, sim_start = time.monotonic(), self.sim.time
         while not self.stopping.is_set() and rclpy.ok():
+            silence = time.monotonic() - self.last_arrival
+            if self.wait_for_commands and len(self.commands) < batch and silence < self.command_wait:
+                # Lockstep: while a controller drives the robot, the world waits for its next ticks rather
+                # than holding the posture because a process lagged; after `command_wait` (wall) of
+                # silence the controller has stopped, and the world runs on holding the last posture.
+                with self.arrived:
+                    self.arrived.wait_for(lambda: len(self.commands) >= batch or self.stopping.is_set(),
+                                          timeout=self.command_wait - silence)
+                wall_start, sim_start = time.monotonic(), self.sim.time
             with self.lock:
                 for _ in range(batch):
                     if self.commands:
@@ -188,11 +211,26 @@ class RobotSim(Node):
             self.publish_imu(now)
         if tick % self.periods["foot_pressure"] == 0:
             self.publish_feet(now)
+        if tick % round(1.0 / self.physics_dt) == 0:
+            self.publish_status(now)
         if tick % self.periods["tracking"] == 0:
             msg = PoseStamped()
             msg.header.stamp, msg.header.frame_id = now, "map"
             msg.pose = pose_from_matrix(self.sim.base_pose())
             self.pose_pub.publish(msg)
+
+    def publish_status(self, now) -> None:
+        """Once a simulated second: ticks applied from commands, held (no command queued), dropped."""
+        held = self.sim.ticks - self.ticks_applied
+        values = {"sim_time": f"{self.sim.time:.3f}", "ticks": str(self.sim.ticks),
+                  "ticks_applied": str(self.ticks_applied), "ticks_held": str(held),
+                  "ticks_dropped": str(self.ticks_dropped), "commands_queued": str(len(self.commands)),
+                  "fallen": str(self.sim.has_fallen())}
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name="robot_sim", hardware_id="hoap3_sim",
+                                  message="running", values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = now
+        self.status_pub.publish(msg)
 
     def publish_joint_states(self, now) -> None:
         """Encoder positions, velocities and motor torques."""
@@ -234,6 +272,8 @@ class RobotSim(Node):
     def destroy_node(self) -> None:
         """Stop the physics thread before the publishers go away."""
         self.stopping.set()
+        with self.arrived:
+            self.arrived.notify_all()
         if self.thread.is_alive():
             self.thread.join(timeout=2.0)
         self.sim.close()
