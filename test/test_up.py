@@ -16,7 +16,7 @@ from ament_index_python.packages import get_package_share_directory
 from conftest import wait_until
 
 from hoap3_walk.commands.up import UpError, choose_nodes, parameter_file
-from hoap3_walk.supervisor.graph import GRAPH_NODES, executables_directory, installed_executables
+from hoap3_walk.supervisor.graph import GRAPH_NODES, executables_directory, installed_executables, node_command
 from hoap3_walk.supervisor.process import group_members
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -178,12 +178,22 @@ def test_exit_on_failure_stops_everything(up, tmp_path):
     (["--nodes", "robot_sim,,recorder"], "empty node name"),
     (["--params", "/no/such/params.yaml"], "parameter file /no/such/params.yaml: no such file"),
     (["--sigint-timeout", "-1"], "timeouts must be >= 0 s"),
+    (["--namespace", "bad name"], "not a valid ROS namespace"),
+    (["--namespace", "/a//b"], "not a valid ROS namespace"),
 ])
-def test_bad_up_options_are_refused_with_a_reason(tmp_path, args, message):
-    result = subprocess.run([HOAP3_WALK, "up", *args], cwd=tmp_path, capture_output=True, text=True, timeout=60)
-    assert result.returncode == 2
-    assert message in result.stderr
-    assert "[up] started" not in result.stdout
+def test_bad_up_options_are_refused_with_a_reason(capsys, args, message):
+    from hoap3_walk.cli import main
+
+    assert main(["up", *args]) == 2
+    captured = capsys.readouterr()
+    assert message in captured.err
+    assert "[up] started" not in captured.out
+
+
+def test_the_console_script_refuses_bad_options_too(tmp_path):
+    result = subprocess.run([HOAP3_WALK, "up", "--nodes", "nope"], cwd=tmp_path, capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 2 and "nope: no such installed node" in result.stderr
 
 
 @pytest.mark.parametrize(("content", "message"), [
@@ -196,6 +206,12 @@ def test_bad_parameter_files_are_refused(tmp_path, content, message):
     path.write_text(content)
     with pytest.raises(UpError, match=message):
         parameter_file(str(path))
+
+
+def test_node_command_line():
+    assert node_command("/p/lib/hoap3_walk/robot_sim", "/c/params.yaml", "/hoap3") == [
+        "/p/lib/hoap3_walk/robot_sim", "--ros-args", "--params-file", "/c/params.yaml", "-r", "__ns:=/hoap3"]
+    assert node_command("x") == ["x", "--ros-args"]
 
 
 def test_default_parameter_file_is_the_packaged_one():

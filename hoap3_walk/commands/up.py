@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import signal
 import sys
 from pathlib import Path
@@ -44,6 +45,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="seconds the nodes get to end after SIGINT before SIGTERM (default 5)")
     parser.add_argument("--sigterm-timeout", type=float, default=3.0, metavar="S",
                         help="seconds after SIGTERM before SIGKILL (default 3)")
+
+
+NAMESPACE = re.compile(r"/?[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*")  # ROS 2 name rules, tokens
 
 
 class UpError(Exception):
@@ -103,6 +107,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.sigint_timeout < 0 or args.sigterm_timeout < 0:
             raise UpError("timeouts must be >= 0 s")
+        if args.namespace and not NAMESPACE.fullmatch(args.namespace):
+            raise UpError(f"--namespace {args.namespace!r}: not a valid ROS namespace (letters, digits, _ and /, "
+                          "each part starting with a letter)")
         params = parameter_file(args.params)
         try:
             prefix = package_prefix()
