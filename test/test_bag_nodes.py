@@ -5,6 +5,7 @@ subscribers of the graph are in the test process. Recordings are a few seconds l
 walk recording (and its 10 s SIGKILL) are the same assertions on the walking graph, pending that graph.
 """
 
+import functools
 import math
 import signal
 import subprocess
@@ -211,40 +212,94 @@ def test_recording_has_tf_from_joint_states_and_the_tracked_pose(recording):
     assert {t.child for t in joints[-1]} | fixed | {"base_link"} == set(MODEL.link_names)
 
 
+class Listener:
+    """Raw subscriptions in the test process, spun in a thread."""
+
+    def __init__(self, context, topics: dict[str, type]) -> None:
+        self.node = rclpy.create_node("bag_test_listener", context=context)
+        self.got = {t: [] for t in topics}
+        self.lock = threading.Lock()
+        for topic, cls in topics.items():
+            qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL) if topic == "/robot_description" \
+                else 100
+            self.node.create_subscription(cls, topic, functools.partial(self._store, topic), qos, raw=True)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        threading.Thread(target=self.executor.spin, daemon=True).start()
+
+    def _store(self, topic, data):
+        with self.lock:
+            self.got[topic].append(data)
+
+    def count(self, topic: str) -> int:
+        with self.lock:
+            return len(self.got[topic])
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
 def test_player_replays_into_a_fresh_subscriber(recording, context):
     path, _, _ = recording
     reader = BagReader(path)
-    topics = ["/chatter", "/joint_states", "/robot_description"]
+    topics = {"/chatter": String, "/joint_states": JointState, "/robot_description": String}
     want = {t: [m.data for m in reader.messages(topics=[t])] for t in topics}
-    node = rclpy.create_node("bag_test_listener", context=context)
-    got = {t: [] for t in topics}
-    lock = threading.Lock()
-
-    def listen(topic):
-        def callback(data):
-            with lock:
-                got[topic].append(data)
-        return callback
-
-    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    node.create_subscription(String, "/chatter", listen("/chatter"), 100, raw=True)
-    node.create_subscription(JointState, "/joint_states", listen("/joint_states"), 100, raw=True)
-    node.create_subscription(String, "/robot_description", listen("/robot_description"), latched, raw=True)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
+    listener = Listener(context, topics)
     try:
         player = run_module("hoap3_walk.cli", "play", str(path), "--rate", "2", "--wait-for-subscribers",
                             "--topics", *topics)
         status, err = finish(player, sig=None, timeout=60)
         assert status == 0, err
-        wait_for(lambda: all(len(got[t]) >= len(want[t]) for t in topics), 10.0, "every replayed message")
+        wait_for(lambda: all(listener.count(t) >= len(want[t]) for t in topics), 10.0, "every replayed message")
     finally:
-        executor.shutdown()
-        node.destroy_node()
+        listener.close()
     for topic in topics:
-        assert got[topic] == want[topic], topic  # same count, order and bytes
+        assert listener.got[topic] == want[topic], topic  # same count, order and bytes
+
+
+def test_player_start_offset_and_clock(recording, context):
+    from rosgraph_msgs.msg import Clock
+
+    path = recording[0]
+    reader = BagReader(path)
+    first = next(reader.messages(topics=["/chatter"])).log_time
+    offset = (first - reader.start_time) / 1e9 + 1.0  # 1 s into the chatter
+    start = reader.start_time + round(offset * 1e9)
+    want = [m.data for m in reader.messages(topics=["/chatter"]) if m.log_time >= start]
+    assert 0 < len(want) < reader.topics["/chatter"].message_count
+    listener = Listener(context, {"/chatter": String, "/clock": Clock})
+    try:
+        player = run_module("hoap3_walk.nodes.player", "--ros-args", "-p", f"file:={path}",
+                            "-p", f"start_offset:={offset:.9f}", "-p", "clock:=true", "-p", "topics:=['/chatter']",
+                            "-p", "wait_for_subscribers:=true")
+        status, err = finish(player, sig=None, timeout=60)
+        assert status == 0, err
+        wait_for(lambda: listener.count("/chatter") >= len(want), 10.0, "the replayed messages")
+    finally:
+        listener.close()
+    assert listener.got["/chatter"] == want
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    clocks = [typestore.deserialize_cdr(d, "rosgraph_msgs/msg/Clock").clock for d in listener.got["/clock"]]
+    times = [c.sec * 1_000_000_000 + c.nanosec for c in clocks]
+    assert len(times) > 10 and times == sorted(times)
+    assert start - 50_000_000 <= times[0] and times[-1] <= reader.end_time + 50_000_000
+
+
+def test_player_loops_until_stopped(recording, context):
+    path = recording[0]
+    once = BagReader(path).topics["/chatter"].message_count
+    listener = Listener(context, {"/chatter": String})
+    try:
+        player = run_module("hoap3_walk.nodes.player", "--ros-args", "-p", f"file:={path}", "-p", "loop:=true",
+                            "-p", "rate:=5.0", "-p", "topics:=['/chatter']", "-p", "wait_for_subscribers:=true")
+        wait_for(lambda: listener.count("/chatter") > 2 * once, 30.0, "a third round")
+        status, err = finish(player, signal.SIGINT)
+    finally:
+        listener.close()
+    assert status == 0, err
+    rounds = listener.got["/chatter"]
+    assert rounds[:once] == rounds[once:2 * once]
 
 
 def test_sigkill_loses_at_most_the_last_second(context, tmp_path):
@@ -273,23 +328,54 @@ def test_sigkill_loses_at_most_the_last_second(context, tmp_path):
     assert texts == [m.data for _, m in graph.sent["/chatter"][:len(texts)]]
 
 
-def test_sigterm_finishes_the_file(context, tmp_path):
+def test_sigterm_finishes_the_file_and_topics_that_appear_later_are_recorded(context, tmp_path):
     path = tmp_path / "term.mcap"
     graph = Graph(context)
-    recorder = start_recorder(path, "topics:=['chatter']")
+    recorder = start_recorder(path, "topics:=['chatter', 'late']")
+    late_sent = 0
     try:
-        wait_for(lambda: graph.publishers["/chatter"].get_subscription_count() > 0, 20.0, "the recorder")
+        chatter = graph.publishers["/chatter"]
+        wait_for(lambda: chatter.get_subscription_count() > 0, 20.0, "the recorder")
         graph.publish_for(0.5)
+        late = graph.node.create_publisher(String, "late", 10)  # a topic born mid-run
+        wait_for(lambda: late.get_subscription_count() > 0, 20.0, "the recorder to find the new topic")
+        for i in range(20):
+            late.publish(String(data=f"late {i}"))
+            late_sent += 1
+        assert late.wait_for_all_acked(Duration(seconds=10))
         graph.wait_acked()
-        wait_for(lambda: recorded_counts(path).get("/chatter") == len(graph.sent["/chatter"]), 20.0, "the messages")
+        wait_for(lambda: recorded_counts(path).get("/late") == late_sent, 20.0, "the late messages")
     finally:
         status, err = finish(recorder, signal.SIGTERM)
         graph.node.destroy_node()
     assert status == 0, err
     reader = BagReader(path)
     assert reader.rosbag2_metadata is not None
-    assert set(reader.topics) == {"/chatter", "/tf", "/tf_static"}  # the `topics` choice, plus our /tf
+    assert set(reader.topics) == {"/chatter", "/late", "/tf", "/tf_static"}  # the `topics` choice, plus our /tf
     assert reader.topics["/chatter"].message_count == len(graph.sent["/chatter"])
+    assert reader.topics["/late"].message_count == late_sent
+
+
+def test_record_command_records_the_chosen_topics(context, tmp_path):
+    path = tmp_path / "cli.mcap"
+    node = rclpy.create_node("bag_test_cli", context=context)
+    publisher = node.create_publisher(String, "cli_topic", 10)
+    other = node.create_publisher(String, "cli_other", 10)
+    recorder = run_module("hoap3_walk.cli", "record", "-o", str(path), "--topics", "/cli_topic", "--no-tf")
+    try:
+        wait_for(lambda: publisher.get_subscription_count() > 0, 20.0, "hoap3-walk record")
+        for i in range(10):
+            publisher.publish(String(data=str(i)))
+            other.publish(String(data=str(i)))
+        assert publisher.wait_for_all_acked(Duration(seconds=10))
+        wait_for(lambda: recorded_counts(path).get("/cli_topic") == 10, 20.0, "the messages")
+        assert other.get_subscription_count() == 0
+    finally:
+        status, err = finish(recorder, signal.SIGINT)
+        node.destroy_node()
+    assert status == 0, err
+    reader = BagReader(path)
+    assert set(reader.topics) == {"/cli_topic"} and reader.topics["/cli_topic"].message_count == 10
 
 
 @pytest.mark.parametrize(("output", "reason"), [
@@ -313,10 +399,8 @@ def corrupt_copy(source: Path, target: Path) -> Path:
     return target
 
 
-@pytest.mark.parametrize("kind", ["corrupt", "truncated", "text", "missing", "empty"])
-def test_play_refuses_a_bad_file_with_a_clear_message(recording, tmp_path, kind):
-    source = recording[0]
-    path = tmp_path / f"{kind}.mcap"
+def bad_file(source: Path, path: Path, kind: str) -> str:
+    """Write a bad copy of `source` to `path`; return the words the error must contain."""
     if kind == "corrupt":
         corrupt_copy(source, path)
     elif kind == "truncated":
@@ -325,12 +409,35 @@ def test_play_refuses_a_bad_file_with_a_clear_message(recording, tmp_path, kind)
         path.write_text("this is not a bag\n")
     elif kind == "empty":
         path.write_bytes(b"")
-    reason = {"corrupt": "corrupt", "truncated": "truncated", "text": "not an MCAP file", "missing": "no such file",
-              "empty": "empty"}[kind]
+    return {"corrupt": "corrupt", "truncated": "truncated", "text": "not an MCAP file", "missing": "no such file",
+            "empty": "empty"}[kind]
+
+
+def test_play_command_refuses_a_corrupt_file_with_a_clear_message(recording, tmp_path):
+    path = tmp_path / "corrupt.mcap"
+    reason = bad_file(recording[0], path, "corrupt")
     status, err = finish(run_module("hoap3_walk.cli", "play", str(path)), sig=None)
     assert status != 0
-    assert err.startswith("hoap3-walk play: error: ") and reason in err and "Traceback" not in err
+    errors = [line for line in err.splitlines() if line.startswith("hoap3-walk play: error: ")]
+    assert len(errors) == 1 and reason in errors[0] and "Traceback" not in err
     assert "playing" not in err  # refused before any publisher existed
+
+
+@pytest.mark.parametrize("kind", ["corrupt", "truncated", "text", "missing", "empty"])
+def test_play_refuses_bad_files_before_ros_starts(recording, tmp_path, capsys, monkeypatch, kind):
+    import argparse
+
+    from hoap3_walk.commands import play
+    from hoap3_walk.nodes import player
+
+    path = tmp_path / f"{kind}.mcap"
+    reason = bad_file(recording[0], path, kind)
+    monkeypatch.setattr(player, "main", lambda **_: pytest.fail("the player must not start"))
+    parser = argparse.ArgumentParser()
+    play.add_arguments(parser)
+    assert play.run(parser.parse_args([str(path)])) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hoap3-walk play: error: ") and reason in err
 
 
 def test_player_node_refuses_a_bad_file(tmp_path):
@@ -344,10 +451,13 @@ def test_play_of_a_killed_recording_needs_allow_truncated(recording, tmp_path):
     path = tmp_path / "cut.mcap"
     data = recording[0].read_bytes()
     path.write_bytes(data[: len(data) * 3 // 4])
-    status, err = finish(run_module("hoap3_walk.cli", "play", str(path), "--allow-truncated", "--topics", "/chatter",
-                                    "--rate", "10"), sig=None, timeout=60)
+    status, err = finish(run_module("hoap3_walk.nodes.player", "--ros-args", "-p", f"file:={path}",
+                                    "-p", "allow_truncated:=true", "-p", "topics:=['/chatter']", "-p", "rate:=10.0"),
+                         sig=None, timeout=60)
     assert status == 0, err
-    assert "truncated" in err and "published" in err
+    assert "published" in err
+    status, err = finish(run_module("hoap3_walk.nodes.player", "--ros-args", "-p", f"file:={path}"), sig=None)
+    assert status == 1 and "truncated" in err and "Traceback" not in err
 
 
 @pytest.mark.skip(reason="pending: the walking graph (robot_sim, interpolator, gait_generator, ...) does not exist "
