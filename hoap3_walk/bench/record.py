@@ -1,11 +1,13 @@
 """`hoap3-walk bench record`: does the recorder keep every message of the graph, and at what CPU cost.
 
-The walking graph does not exist yet, so this drives a synthetic graph (`"graph": "synthetic"`) with
-the topics, types and rates the real one will have, all published from this process: joint_states
-100 Hz, imu/data_raw 200 Hz, foot_pressure 200 Hz (8 FSR forces, Float64MultiArray), l_foot/wrench and
-r_foot/wrench 200 Hz, tracking/robot_pose 100 Hz, /clock 100 Hz, joint_commands 100 Hz (batches of 10
-ticks x 21 joints, Float64MultiArray), data_log 60 Hz (Float64MultiArray of 64 values), cop 100 Hz and
-robot_description once (transient local). The recorder runs as its own process, as `ros2 run` starts it.
+The walking graph is not complete yet, so this drives a synthetic graph (`"graph": "synthetic"`) with
+the topics and types of the real one (robot_sim, interpolator, balance_controller) at rates at or above
+their defaults, all published from this process: joint_states 100 Hz, imu/data_raw 200 Hz,
+foot_pressure 200 Hz (8 FSR forces, Float64MultiArray), l_foot/wrench and r_foot/wrench 200 Hz,
+tracking/robot_pose 100 Hz, /clock 200 Hz (robot_sim's default), joint_commands 100 Hz
+(trajectory_msgs/JointTrajectory batches of 10 ticks x 21 joints, as the interpolator sends), data_log
+60 Hz (Float64MultiArray of 61 values), cop 100 Hz (PointStamped) and robot_description once (transient
+local). The recorder runs as its own process, as `ros2 run` starts it.
 
 For `duration` s (60, quick 5) after every topic is matched, the graph publishes; then it waits until
 each publisher's messages are acknowledged and the recorder has written them (or 20 s pass), stops
@@ -29,7 +31,7 @@ from typing import Any
 
 NOMINAL_HZ = {
     "/joint_states": 100.0, "/imu/data_raw": 200.0, "/foot_pressure": 200.0, "/l_foot/wrench": 200.0,
-    "/r_foot/wrench": 200.0, "/tracking/robot_pose": 100.0, "/clock": 100.0, "/joint_commands": 100.0,
+    "/r_foot/wrench": 200.0, "/tracking/robot_pose": 100.0, "/clock": 200.0, "/joint_commands": 100.0,
     "/data_log": 60.0, "/cop": 100.0,
 }
 JOINTS = 21
@@ -53,11 +55,13 @@ class SyntheticGraph:
 
     def __init__(self, context: Any) -> None:
         import rclpy
+        from builtin_interfaces.msg import Duration
         from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
         from rclpy.qos import DurabilityPolicy, QoSProfile
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import Imu, JointState
-        from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+        from std_msgs.msg import Float64MultiArray, String
+        from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
         from hoap3_walk.resources import urdf_path
 
@@ -68,7 +72,7 @@ class SyntheticGraph:
         self.description_text = urdf_path().read_text()
         types = {"/joint_states": JointState, "/imu/data_raw": Imu, "/foot_pressure": Float64MultiArray,
                  "/l_foot/wrench": WrenchStamped, "/r_foot/wrench": WrenchStamped,
-                 "/tracking/robot_pose": PoseStamped, "/clock": Clock, "/joint_commands": Float64MultiArray,
+                 "/tracking/robot_pose": PoseStamped, "/clock": Clock, "/joint_commands": JointTrajectory,
                  "/data_log": Float64MultiArray, "/cop": PointStamped}
         self.publishers = {t: node.create_publisher(cls, t, 100) for t, cls in types.items()}
         self.published = dict.fromkeys(types, 0)
@@ -83,13 +87,13 @@ class SyntheticGraph:
         imu.header.frame_id = "imu_link"
         imu.orientation_covariance[0] = -1.0
         pressure = Float64MultiArray(data=[0.0] * 8)
-        commands = Float64MultiArray(data=[0.0] * (BATCH * JOINTS))
-        commands.layout.dim = [MultiArrayDimension(label="tick", size=BATCH, stride=BATCH * JOINTS),
-                               MultiArrayDimension(label="joint", size=JOINTS, stride=JOINTS)]
+        commands = JointTrajectory(joint_names=list(names[:JOINTS]), points=[
+            JointTrajectoryPoint(positions=[0.0] * JOINTS, time_from_start=Duration(nanosec=1_000_000 * (j + 1)))
+            for j in range(BATCH)])
         self.messages = {"/joint_states": joint_state, "/imu/data_raw": imu, "/foot_pressure": pressure,
                          "/l_foot/wrench": WrenchStamped(), "/r_foot/wrench": WrenchStamped(),
                          "/tracking/robot_pose": PoseStamped(), "/clock": Clock(), "/joint_commands": commands,
-                         "/data_log": Float64MultiArray(data=[0.0] * 64), "/cop": PointStamped()}
+                         "/data_log": Float64MultiArray(data=[0.0] * 61), "/cop": PointStamped()}
         self.messages["/tracking/robot_pose"].header.frame_id = "map"
         self.messages["/tracking/robot_pose"].pose.orientation.w = 1.0
         self._timers = []
@@ -101,8 +105,8 @@ class SyntheticGraph:
 
         self.description.publish(String(data=self.description_text))
         self.running = True
-        groups = {200.0: ["/imu/data_raw", "/foot_pressure", "/l_foot/wrench", "/r_foot/wrench"],
-                  100.0: ["/clock", "/joint_states", "/tracking/robot_pose", "/joint_commands", "/cop"],
+        groups = {200.0: ["/clock", "/imu/data_raw", "/foot_pressure", "/l_foot/wrench", "/r_foot/wrench"],
+                  100.0: ["/joint_states", "/tracking/robot_pose", "/joint_commands", "/cop"],
                   60.0: ["/data_log"]}
         for hz, topics in groups.items():
             self._timers.append(self.node.create_timer(1.0 / hz, lambda t=topics: self._publish(t)))
@@ -129,7 +133,8 @@ class SyntheticGraph:
                 if topic == "/joint_states":
                     message.position = [math.sin(phase + i) for i in range(JOINTS)]
                 elif topic == "/joint_commands":
-                    message.data = [phase] * (BATCH * JOINTS)
+                    for j, point in enumerate(message.points):
+                        point.positions = [phase + 0.001 * j] * JOINTS
             self.publishers[topic].publish(message)
             self.published[topic] += 1
 
