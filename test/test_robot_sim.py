@@ -181,3 +181,28 @@ def test_missing_urdf_is_a_clear_start_up_error(start_node):
     process = start_node("robot_sim", "urdf_file:=/nonexistent/hoap3.urdf", "world_file:=none")
     assert process.process.wait(60) == 1
     assert "/nonexistent/hoap3.urdf: no such URDF file" in process.output
+
+
+def test_malformed_world_file_is_a_clear_start_up_error(start_node, tmp_path):
+    world = tmp_path / "broken_world.yaml"
+    world.write_text("bounds: [0, 0, 4, 3]\nobstacles:\n  - {type: box, x: 1.0, y: .nan, yaw: 0, size: [0.2, 0.2], height: 0.3}\n")
+    process = start_node("robot_sim", f"world_file:={world}")
+    assert process.process.wait(60) == 1
+    assert "broken_world.yaml" in process.output and "finite" in process.output
+
+
+def test_default_world_obstacles_are_in_the_simulation_and_on_tracking(start_node, listener):
+    from visualization_msgs.msg import MarkerArray
+
+    process = start_node("robot_sim")
+    node = listener("obstacle_listener")
+    got = []
+    node.create_subscription(MarkerArray, "tracking/obstacles", got.append, LATCHED)
+    assert wait_until(lambda: bool(got), 60), process.output
+    from hoap3_walk.planning.world import load_world
+    from hoap3_walk.resources import config_path
+
+    world = load_world(config_path("world.yaml"))
+    assert len(got[-1].markers) == len(world.obstacles)
+    assert all(m.header.frame_id == "map" and m.scale.z > 0 for m in got[-1].markers)
+    assert process.wait_for_output(f"{len(world.obstacles)} obstacles", 10)

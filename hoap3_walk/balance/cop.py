@@ -21,3 +21,20 @@ def centre_of_pressure(forces: np.ndarray, sites: np.ndarray, min_load: float = 
     if not np.isfinite(total) or total < min_load:
         return None
     return forces @ sites / total
+
+
+FSR_ORDER = tuple(f"{side}_fsr_{site}" for side in ("l", "r")
+                  for site in ("front_outer", "front_inner", "back_outer", "back_inner"))
+
+
+def fsr_sites_in_world(link_poses: dict[str, np.ndarray]) -> np.ndarray:
+    """The eight FSR sites (m, world x y) from link poses (`RobotModel.link_poses` with the base pose)."""
+    return np.array([link_poses[name][:2, 3] for name in FSR_ORDER])
+
+
+def robot_cop(forces: np.ndarray, link_poses: dict[str, np.ndarray]) -> np.ndarray | None:
+    """CoP (m, world x y) of the whole robot from the eight FSR forces (N, `FSR_ORDER`) and link poses."""
+    forces = np.asarray(forces, dtype=float)
+    if forces.shape != (len(FSR_ORDER),):
+        raise ValueError(f"need {len(FSR_ORDER)} FSR forces, got {forces.shape}")
+    return centre_of_pressure(np.maximum(forces, 0.0), fsr_sites_in_world(link_poses))

@@ -92,6 +92,8 @@ class Posture:
     landed: Footstep | None = None  # the footstep completed by this frame, if any
     planned: Footstep | None = None  # the footstep being taken
     ik_failed: bool = False
+    zmp_reference: np.ndarray | None = None  # where the CoP should be (m, world x y): the balance reference
+    progress: float = 0.0  # fraction of the current phase done
 
 
 @dataclass(frozen=True)
@@ -159,6 +161,7 @@ class GaitGenerator:
         middle = self._middle(self.feet)
         self.root_xy = middle.copy()
         self.last_target: np.ndarray | None = None
+        self.tilt_end: tuple[str, float] | None = None  # (side, tilt) at the end of the last swing
         self.last_q = self.rest.copy()
         self.last_root = np.eye(4)
         self.last_com = np.zeros(3)
@@ -290,8 +293,14 @@ class GaitGenerator:
 
     def _centre(self, side: str, feet: dict[str, Pose2D]) -> np.ndarray:
         centre = foot_centre(side, feet[side])
-        offset = centre.compose(Pose2D(float(self.com_offset[0]), float(self.com_offset[1]), 0.0))
-        return np.array([offset.x, offset.y])
+        return np.array([centre.x, centre.y])
+
+    def _offset_in_world(self, feet: dict[str, Pose2D], support: str | None) -> np.ndarray:
+        """The balance CoM offset (support-foot frame) turned into the world; between the feet in double support."""
+        yaw = feet[support].yaw if support is not None else mean_yaw(feet["l"].yaw, feet["r"].yaw)
+        c, s = math.cos(yaw), math.sin(yaw)
+        x, y = self.com_offset
+        return np.array([c * x - s * y, s * x + c * y])
 
     def _middle(self, feet: dict[str, Pose2D]) -> np.ndarray:
         left, right = foot_centre("l", feet["l"]), foot_centre("r", feet["r"])
@@ -483,18 +492,29 @@ class GaitGenerator:
         current = self.plan[0]
         progress = min(self.phase_time / current.duration, 1.0) if math.isfinite(current.duration) else 1.0
         feet, swing_side, swing_height, tilt = dict(self.feet), None, 0.0, 0.0
+        support = current.support if current.support in ("l", "r") else None
+        tilt_side = support
         if current.phase is Phase.SWING:
             swing_side = current.step.side
             feet, swing_height = self._swing_feet(swing_side, self.feet[swing_side], current.step.pose, progress)
             tilt = self.tilt_amplitude * tilt_curve(progress)
+            self.tilt_end = (support, tilt)
+        elif self.tilt_end is not None and current.phase in (Phase.TRANSFER, Phase.RETURN):
+            # The tilt curve ends at 0.83 of its peak; it fades out over the transfer instead of jumping.
+            tilt_side, end = self.tilt_end
+            tilt = end * (1.0 - smooth(progress))
         if current.phase is Phase.START:
             self.height = self.height_start + (self.params.root_height - self.height_start) * smooth(progress)
+        zmp_reference = self._zmp_at(current, self.phase_time)
+        # The paper's CoM offset (§IV) moves the desired CoM projection. With the preview reference it
+        # moves the ZMP reference instead, so the CoM gets there along a balanced path.
+        offset = self._offset_in_world(feet, support)
         if self.preview is not None:
-            com_target = self.preview.step(self._future_zmp())
+            com_target = self.preview.step(self._future_zmp() + offset)
         else:
-            com_target = self._zmp_at(current, self.phase_time)
-        support = current.support if current.support in ("l", "r") else None
-        solved, adjustments = self._solve_with_adjustments(feet, swing_side, swing_height, com_target, tilt, support)
+            com_target = zmp_reference + offset
+        solved, adjustments = self._solve_with_adjustments(feet, swing_side, swing_height, com_target, tilt,
+                                                           tilt_side)
         clips, self.pending_clips = self.pending_clips, []
         if solved is None:
             q, root, com, iterations = self.last_q, self.last_root, self.last_com, 0
@@ -504,7 +524,7 @@ class GaitGenerator:
             self.last_q, self.last_root, self.last_com = q, root, com
         return Posture(self.time, dt, q.copy(), current.phase, current.support, root, feet, swing_height, com,
                        np.array(com_target), iterations, clips, adjustments, landed, current.step,
-                       ik_failed=solved is None)
+                       ik_failed=solved is None, zmp_reference=zmp_reference, progress=progress)
 
     def _solve_with_adjustments(self, feet, swing_side, swing_height, com_target, tilt, support):
         # warm start: the previous frame's root moved by how much the CoM target moved

@@ -12,9 +12,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hoap3_walk.balance.controller import BalanceGains, ComOffsetController, tilt_amplitude
+from hoap3_walk.balance.cop import robot_cop
 from hoap3_walk.gait.footsteps import Footstep
 from hoap3_walk.gait.generator import GaitGenerator, Posture
 from hoap3_walk.gait.planar import Pose2D, wrap_angle
+from hoap3_walk.model.joints import JOINT_NAMES
+from hoap3_walk.model.kinematics import RobotModel
 from hoap3_walk.sim.robot import HoapSim
 
 
@@ -67,6 +71,7 @@ class ClosedLoop:
         self.current = sim.command.copy()
         self._pending: list[tuple[float, Footstep, str]] = []
         self.on_posture: Callable[[Posture], None] | None = None
+        self.balance: Balance | None = None
 
     def start_standing(self) -> None:
         """Stand the robot where the generator's feet are, in the generator's standing posture."""
@@ -89,6 +94,8 @@ class ClosedLoop:
                 self.sim.set_command(start + (posture.q - start) * (k / ticks))
                 self.sim.step()
             self.current = posture.q
+            if self.balance is not None:
+                self.balance.update(self.sim, self.generator, posture)
             self._measure_landings()
             if self.sim.has_fallen():
                 self.record.fell, self.record.fall_time = True, self.sim.time
@@ -117,6 +124,47 @@ class ClosedLoop:
             commanded = self.generator.feet[support].relative(step.pose)
             measured = sole_on_floor(self.sim, support).relative(sole_on_floor(self.sim, step.side))
             self.record.landings.append(Landing(step.side, commanded, measured, self.sim.time))
+
+
+class Balance:
+    """The balance controllers in the loop, as the balance_controller node runs them.
+
+    The CoP from the FSRs (sites by forward kinematics of the encoders on the tracked base pose) is
+    compared with the ZMP reference; the PD's CoM offset and the tilt go to the generator. The CoP
+    traces are recorded.
+    """
+
+    def __init__(self, gains: BalanceGains, enabled: bool = True) -> None:
+        self.gains = gains
+        self.enabled = enabled
+        self.controller = ComOffsetController(gains)
+        self.model: RobotModel | None = None
+        self.trace: list[tuple[float, np.ndarray, np.ndarray]] = []  # (time, measured CoP, reference)
+
+    def update(self, sim: HoapSim, generator: GaitGenerator, posture: Posture) -> None:
+        """Measure the CoP after a posture and set the generator's offset and tilt for the next one."""
+        if self.model is None:
+            self.model = generator.model
+        feet = sim.feet()
+        forces = np.concatenate([feet["l"].fsr, feet["r"].fsr])
+        poses = self.model.link_poses(dict(zip(JOINT_NAMES, sim.joint_positions(), strict=True)), sim.base_pose())
+        cop = robot_cop(forces, poses)
+        reference = posture.zmp_reference
+        if cop is not None and reference is not None:
+            self.trace.append((sim.time, cop, np.array(reference)))
+        if not self.enabled:
+            return
+        support = posture.support if posture.support in ("l", "r") else None
+        yaw = posture.feet[support].yaw if support else posture.feet["l"].interpolate(posture.feet["r"], 0.5).yaw
+        generator.com_offset = self.controller.update(sim.time, cop, reference, yaw)
+        generator.tilt_amplitude = tilt_amplitude(self.gains)
+
+    def deviation_rms(self) -> float:
+        """RMS distance (m) between the measured CoP and its reference over the run."""
+        if not self.trace:
+            return 0.0
+        errors = np.array([np.linalg.norm(cop - ref) for _, cop, ref in self.trace])
+        return float(np.sqrt(np.mean(errors**2)))
 
 
 def placement_errors(landings: list[Landing]) -> tuple[float, float, float]:

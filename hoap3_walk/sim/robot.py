@@ -159,22 +159,29 @@ class HoapSim:
         self.obstacles.append(body)
         return body
 
-    def add_prism(self, triangles: list[np.ndarray], height: float) -> int:
-        """A static extruded polygon, given as convex pieces (each an Nx2 array of vertices, m)."""
-        shapes, visuals, positions = [], [], []
-        for piece in triangles:
+    def add_prism(self, pieces: list[np.ndarray], height: float) -> list[int]:
+        """A static extruded polygon, given as convex pieces (each an Nx2 array of vertices, m).
+
+        Each piece becomes a static body with a convex mesh collision shape and a matching visual.
+        """
+        bodies = []
+        for piece in pieces:
             piece = np.asarray(piece, dtype=float)
-            vertices = [[x, y, z] for z in (0.0, height) for x, y in piece]
-            shapes.append(vertices)
-        collision = self._call(pybullet.createCollisionShapeArray, [pybullet.GEOM_MESH] * len(shapes),
-                               vertices=shapes)
-        for vertices in shapes:
-            visuals.append(vertices)
-            positions.append([0, 0, 0])
-        body = self._call(pybullet.createMultiBody, 0, collision, -1, [0, 0, 0])
-        self._call(pybullet.changeVisualShape, body, -1, rgbaColor=[0.5, 0.5, 0.45, 1])
-        self.obstacles.append(body)
-        return body
+            n = len(piece)
+            vertices = [[float(x), float(y), z] for z in (0.0, height) for x, y in piece]
+            indices = []
+            for k in range(1, n - 1):  # fans over the convex bottom and top faces
+                indices += [0, k + 1, k, n, n + k, n + k + 1]
+            for k in range(n):  # the side walls
+                j = (k + 1) % n
+                indices += [k, j, n + j, k, n + j, n + k]
+            shape = self._call(pybullet.createCollisionShape, pybullet.GEOM_MESH, vertices=vertices)
+            visual = self._call(pybullet.createVisualShape, pybullet.GEOM_MESH, vertices=vertices, indices=indices,
+                                rgbaColor=[0.55, 0.45, 0.35, 1])
+            body = self._call(pybullet.createMultiBody, 0, shape, visual, [0, 0, 0])
+            self.obstacles.append(body)
+            bodies.append(body)
+        return bodies
 
     def reset(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0, q: np.ndarray | None = None,
               height: float | None = None) -> None:
