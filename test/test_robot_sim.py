@@ -185,7 +185,8 @@ def test_missing_urdf_is_a_clear_start_up_error(start_node):
 
 def test_malformed_world_file_is_a_clear_start_up_error(start_node, tmp_path):
     world = tmp_path / "broken_world.yaml"
-    world.write_text("bounds: [0, 0, 4, 3]\nobstacles:\n  - {type: box, x: 1.0, y: .nan, yaw: 0, size: [0.2, 0.2], height: 0.3}\n")
+    world.write_text("bounds: [0, 0, 4, 3]\n"
+                     "obstacles:\n  - {type: box, x: 1.0, y: .nan, yaw: 0, size: [0.2, 0.2], height: 0.3}\n")
     process = start_node("robot_sim", f"world_file:={world}")
     assert process.process.wait(60) == 1
     assert "broken_world.yaml" in process.output and "finite" in process.output
