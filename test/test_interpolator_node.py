@@ -11,6 +11,8 @@ from builtin_interfaces.msg import Duration, Time
 from conftest import wait_until
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -138,17 +140,25 @@ class DrivenClock:
 
 
 @pytest.fixture
-def driven(start_node, listener):
-    process = start_node("interpolator", "use_sim_time:=true")
-    node = listener("driver", sim_time=False)
-    streams = Streams(node)
-    clock = DrivenClock(node, streams)
-    targets = node.create_publisher(JointTrajectory, "joint_targets", 10)
-    assert wait_until(lambda: clock.pub.get_subscription_count() > 0 and clock.states.get_subscription_count() > 0
-                      and targets.get_subscription_count() > 0 and node.count_publishers("joint_commands") > 0
-                      and node.count_publishers("data_log") > 0 and node.count_publishers("interpolator/status") > 0,
-                      30), process.output
-    return process, streams, clock, targets
+def start_driven(start_node, listener):
+    def start(*params):
+        process = start_node("interpolator", "use_sim_time:=true", *params)
+        node = listener("driver", sim_time=False)
+        streams = Streams(node)
+        clock = DrivenClock(node, streams)
+        targets = node.create_publisher(JointTrajectory, "joint_targets", 10)
+        assert wait_until(lambda: clock.pub.get_subscription_count() > 0 and clock.states.get_subscription_count() > 0
+                          and targets.get_subscription_count() > 0 and node.count_publishers("joint_commands") > 0
+                          and node.count_publishers("data_log") > 0
+                          and node.count_publishers("interpolator/status") > 0, 30), process.output
+        return process, streams, clock, targets, node
+
+    return start
+
+
+@pytest.fixture
+def driven(start_driven):
+    return start_driven()[:4]
 
 
 def joint_state(angles, shuffle_seed=1):
@@ -229,6 +239,70 @@ def test_bad_urdf_and_bad_parameters_are_clear_start_up_errors(start_node):
     batch = start_node("interpolator", "batch_ticks:=0")
     assert urdf.process.wait(60) == 1 and "/nonexistent/hoap3.urdf" in urdf.output
     assert batch.process.wait(60) == 1 and "batch_ticks" in batch.output
+
+
+def status_value(streams, key):
+    status = streams.status()
+    return None if status is None else status[1][key]
+
+
+def test_full_queue_drops_the_oldest_a_flood_of_bad_targets_is_refused_and_parameters_are_checked(start_driven):
+    process, streams, clock, targets, node = start_driven("queue_capacity:=4")
+    # not started yet (no joint_states): ten postures fill the 4-posture queue, the six oldest are dropped
+    elbow = JOINT_NAMES.index("r_elbow")
+    postures = [stance_angles() for _ in range(10)]
+    for k, q in enumerate(postures):
+        q[elbow] = -0.05 * k
+        targets.publish(target(q, duration=0.02))
+    assert clock.advance_until(lambda: status_value(streams, "postures_accepted") == "10"), streams.status()
+    assert status_value(streams, "queue_overflows") == "6" and status_value(streams, "queue_length") == "4"
+    assert "posture queue full (4): dropped the oldest posture" in process.output
+
+    # a flood of bad targets: refused, logged a few times only, and the node goes on
+    nan = stance_angles()
+    nan[0] = math.nan
+    huge = stance_angles()
+    huge[1] = 1e300
+    bad = [target(nan), target(huge), target(stance_angles(), names=JOINT_NAMES[:5]), target(stance_angles(), points=3)]
+    for i in range(400):
+        targets.publish(bad[i % len(bad)])
+    assert clock.advance_until(lambda: int(status_value(streams, "postures_refused")) >= 40), streams.status()
+    assert process.output.count("joint_targets refused") <= 20
+    assert status_value(streams, "postures_accepted") == "10"
+
+    # parameters: out of range, NaN and read-only values are refused with a reason; a good one is used
+    client = AsyncParameterClient(node, "interpolator")
+    assert client.wait_for_services(timeout_sec=20)
+
+    def set_parameter(name, value):
+        future = client.set_parameters([Parameter(name, value=value)])
+        assert wait_until(future.done, 20)
+        return future.result().results[0]
+
+    result = set_parameter("default_step_size", math.nan)
+    assert not result.successful and "nan" in result.reason
+    assert not set_parameter("lead_batches", 0).successful
+    assert not set_parameter("default_step_size", 5000.0).successful
+    assert not set_parameter("queue_capacity", 10).successful  # read-only: the ring buffer is allocated
+    assert set_parameter("default_step_size", 50.0).successful
+
+    # one more posture, without a speed, pushes out the oldest again; then start: the four newest are moved
+    # through in order, the last one at the new default step size of 50 pulses/tick
+    clock.measured = stance_angles()
+    plain = stance_angles()
+    plain[elbow] = -0.1
+    targets.publish(target(plain))
+    assert clock.advance_until(lambda: "starting from the measured posture" in process.output), process.output
+    assert clock.advance_until(lambda: len(streams.get("records")) == 4, lead=0.02), streams.get("records")
+    clock.advance(clock.now + 0.1, lead=0.02)
+    records = [datalog.parse_record(m.data) for m in streams.get("records")]
+    assert [r["sequence"] for r in records] == [7, 8, 9, 10]
+    assert clock.advance_until(lambda: status_value(streams, "queue_overflows") == "7", lead=0.02), streams.status()
+    assert all(r["steps"] == 20 for r in records[:3])
+    assert records[3]["step_size"] == 50.0
+    assert records[3]["steps"] == math.ceil(np.abs(angles_to_encoder(plain) - angles_to_encoder(postures[9])).max()
+                                            / 50.0)
+    assert process.process.poll() is None
 
 
 # --- with the real robot_sim -----------------------------------------------------------------------------------------

@@ -17,14 +17,22 @@ nothing else. Accepted postures are queued (a full queue drops its oldest postur
 Output, `joint_commands` (trajectory_msgs/JointTrajectory) for robot_sim: batches of `batch_ticks`
 points, one per tick of `tick` s, joint_names = the 21 joints in device order, positions in rad
 (fractional encoder counts converted back). `header.stamp` is the planned simulated time of the
-batch's first tick, `points[j].time_from_start` = (j + 1) * tick. Nothing is sent before the first
-`joint_states` message: the current posture starts as the measured one, so the first move starts where
-the robot is. Then one tick is sent per tick of simulated time, holding the last posture when the
-queue is empty, `lead_batches` batches ahead of the simulated clock (`/clock`, use_sim_time true),
-so robot_sim does not run dry while the latency stays a couple of batches (about 20 ms). When this
-process was held up long enough for the clock to pass the last tick sent (an underrun: robot_sim held
-its posture meanwhile), the lead grows by a batch, up to `max_lead_batches`, and shrinks back after
-10 s of simulated time without one.
+batch's first tick and `points[j].time_from_start` = (j + 1) * tick, the end of the tick that point
+j is applied over.
+
+Start: nothing is sent before `joint_states` have come for 0.1 s of simulated time (so that this
+process's subscriptions have settled and its view of the clock is fresh), nor while no one subscribes
+to `joint_commands`. The current posture starts as the measured one, so the first move starts where
+the robot is; postures that arrive before are queued.
+
+Pacing: then one tick is sent per tick of simulated time (`/clock`, use_sim_time true), holding the
+last posture when the queue is empty, `lead_batches` batches ahead of the clock, so robot_sim does
+not run dry while the latency stays a couple of batches (about 20 ms). When this process was held up
+long enough for the clock to reach the last tick sent (an underrun: robot_sim may have held its
+posture meanwhile), the lead grows by a batch, up to `max_lead_batches`, and shrinks back after 10 s
+of simulated time without one. robot_sim does not report how many ticks it has buffered, so a delay
+in delivering the commands to it is not seen here: the planned times are when robot_sim applies the
+ticks only up to that transport delay (typically a few ms).
 
 `data_log` (std_msgs/Float64MultiArray): one record each time a posture is taken from the queue,
 with the latest `foot_pressure`, `imu/data_raw` and `joint_states`: 61 values, layout in
