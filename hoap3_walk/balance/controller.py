@@ -1,8 +1,12 @@
 """The two balance controllers of the paper's §IV, and the sensor filtering they rely on.
 
 - CoM offset correction: a 2-D offset added to the support foot centre as the desired CoM
-  projection, the output of a PD controller on the CoP error (reference minus measured), so that the
-  CoP oscillates less around its reference.
+  projection, the output of a PD controller on the CoP error, so that the CoP oscillates less around
+  its reference. The sign is the inverted pendulum's: what makes the robot fall is the CoM moving
+  away from the CoP (c'' = g/h (c - p)), so when the measured CoP runs ahead of its reference the
+  CoM target follows it (offset = kp (p - p_ref) + kd d/dt(p - p_ref)), which keeps c - p as planned.
+  The error is low-passed first: the CoP ripples at every step, and a CoM target that jumps with it
+  makes the CoP jump back (the robot is position controlled).
 - Leg-base tilt correction: an extra rotation of the supporting leg in single support that follows
   y = 1/2 sin(4t - pi/2) + 1/2 (Fig. 3, bottom), scaled by a maximum overshoot angle; the generator
   applies it, this module only says how large it is.
@@ -20,11 +24,11 @@ import numpy as np
 class BalanceGains:
     """Controller settings, with the ranges `check` enforces."""
 
-    kp: float = 0.3  # offset (m) per m of CoP error
-    kd: float = 0.01  # offset (m) per m/s of CoP error rate
-    max_offset: float = 0.015  # m, per axis; the foot plate is 108 x 73 mm
-    max_tilt: float = math.radians(2.0)  # rad, the leg-base tilt's maximum overshoot angle
-    cop_cutoff: float = 15.0  # Hz, first-order low-pass on the measured CoP (FSR noise)
+    kp: float = 0.15  # offset (m) per m of CoP error
+    kd: float = 0.0  # offset (m) per m/s of CoP error rate
+    max_offset: float = 0.02  # m, per axis; the foot plate is 108 x 73 mm
+    max_tilt: float = math.radians(0.5)  # rad, the leg-base tilt's maximum overshoot angle
+    cop_cutoff: float = 0.5  # Hz, first-order low-pass on the CoP error (FSR noise, the steps' ripple)
     enable_offset: bool = True
     enable_tilt: bool = True
 
@@ -83,7 +87,7 @@ class ComOffsetController:
 
     def update(self, time: float, cop: np.ndarray | None, reference: np.ndarray | None,
                support_yaw: float) -> np.ndarray:
-        """New offset from the measured and reference CoP (m, world x y) at `time` (s).
+        """New offset from the measured and reference CoP (m, world x y) at `time` (s), in the support foot's axes.
 
         Without a CoP (feet in the air) or a reference, the offset decays to zero.
         """
@@ -91,10 +95,10 @@ class ComOffsetController:
             self.offset *= 0.9
             self.previous = None
             return self.offset.copy()
-        measured = self.filter.update(cop, time)
-        error_world = np.asarray(reference, dtype=float) - measured
+        error_world = np.asarray(cop, dtype=float) - np.asarray(reference, dtype=float)
         c, s = math.cos(support_yaw), math.sin(support_yaw)
-        error = np.array([c * error_world[0] + s * error_world[1], -s * error_world[0] + c * error_world[1]])
+        error = self.filter.update(np.array([c * error_world[0] + s * error_world[1],
+                                             -s * error_world[0] + c * error_world[1]]), time)
         rate = np.zeros(2)
         if self.previous is not None and time > self.previous[0]:
             rate = (error - self.previous[1]) / (time - self.previous[0])

@@ -142,6 +142,7 @@ class GaitGenerator:
         self.params, _ = clip_to_ranges(params or GaitParameters())
         self.com_offset = np.zeros(2)  # m, in the support foot's frame (balance control)
         self.tilt_amplitude = 0.0  # rad, leg-base tilt (balance control)
+
         self.footsteps: deque[Footstep] = deque()
         self.pending_clips: list[Clip] = []
         self.preview: ZmpPreview | None = None
@@ -254,7 +255,7 @@ class GaitGenerator:
     def _tilted(self, root: np.ndarray, soles: dict[str, np.ndarray], support: str, tilt: float):
         """Leg-base tilt: the whole body rolled about the support ankle, outwards by `tilt` (rad)."""
         ankle = soles[support] @ np.array([0.0, 0.0, 0.040, 1.0])
-        roll = side_sign(support) * tilt
+        roll = -side_sign(support) * tilt  # a positive roll about x leans the body to -y
         axis_yaw = math.atan2(soles[support][1, 0], soles[support][0, 0])
         c, s = math.cos(axis_yaw), math.sin(axis_yaw)
         about = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -506,13 +507,9 @@ class GaitGenerator:
         if current.phase is Phase.START:
             self.height = self.height_start + (self.params.root_height - self.height_start) * smooth(progress)
         zmp_reference = self._zmp_at(current, self.phase_time)
-        # The paper's CoM offset (§IV) moves the desired CoM projection. With the preview reference it
-        # moves the ZMP reference instead, so the CoM gets there along a balanced path.
-        offset = self._offset_in_world(feet, support)
-        if self.preview is not None:
-            com_target = self.preview.step(self._future_zmp() + offset)
-        else:
-            com_target = zmp_reference + offset
+        # The paper's CoM offset (§IV) moves the desired CoM projection.
+        reference = self.preview.step(self._future_zmp()) if self.preview is not None else zmp_reference
+        com_target = reference + self._offset_in_world(feet, support)
         solved, adjustments = self._solve_with_adjustments(feet, swing_side, swing_height, com_target, tilt,
                                                            tilt_side)
         clips, self.pending_clips = self.pending_clips, []
@@ -553,10 +550,16 @@ class GaitGenerator:
                 return solved, [Adjustment(kind, amount, "the frame's IK failed")]
         return None, [Adjustment("hold", 0.0, "no adjustment solved the frame; the last posture is held")]
 
-    def standing_posture(self) -> np.ndarray:
-        """The joint angles (device order) of standing at the current feet and root height."""
+    def standing(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles (device order) and root pose (4x4, world) of standing at the current feet and height."""
         middle = self._middle(self.feet)
         solved = self._solve(self.feet, None, 0.0, middle, middle)
-        return self.rest.copy() if solved is None else solved[0]
+        if solved is None:
+            raise ValueError(f"cannot stand with the feet at {self.feet} and the root at {self.height} m")
+        return solved[0], solved[1]
+
+    def standing_posture(self) -> np.ndarray:
+        """The joint angles (device order) of standing at the current feet and root height."""
+        return self.standing()[0]
 
 

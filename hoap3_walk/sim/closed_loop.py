@@ -75,10 +75,9 @@ class ClosedLoop:
 
     def start_standing(self) -> None:
         """Stand the robot where the generator's feet are, in the generator's standing posture."""
-        feet = self.generator.feet
-        middle = feet["l"].interpolate(feet["r"], 0.5)
-        q = self.generator.standing_posture()
-        self.sim.reset(middle.x, middle.y, middle.yaw, q=q, height=self.generator.height)
+        q, root = self.generator.standing()
+        base = Pose2D.from_matrix(root)
+        self.sim.reset(base.x, base.y, base.yaw, q=q, height=self.generator.height)
         self.current = q.copy()
         self.sim.step(300)
 
