@@ -25,11 +25,13 @@ from nav_msgs.msg import Path
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
+from rclpy.time import Time
+from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
+from hoap3_walk.balance.fall import FallDetector
 from hoap3_walk.gait.commands import Velocity, check_velocity, parameters_for
 from hoap3_walk.gait.footsteps import FOOT_LENGTH, FOOT_WIDTH, Footstep, foot_centre
 from hoap3_walk.gait.generator import GaitGenerator, GeneratorConfig, Phase, Posture
@@ -83,6 +85,8 @@ class GaitGeneratorNode(Node):
         self.create_subscription(Float64, "balance/tilt", self.on_tilt, 10)
         self.create_subscription(JointState, "joint_states", self.on_joint_states, 10)
         self.create_subscription(PoseStamped, "tracking/robot_pose", self.on_robot_pose, 10)
+        self.create_subscription(Imu, "imu/data_raw", self.on_imu, 20)
+        self.falls = FallDetector()
         self.targets_pub = self.create_publisher(JointTrajectory, "joint_targets", 50)
         self.state_pub = self.create_publisher(DiagnosticArray, "gait/state", 10)
         self.footprints_pub = self.create_publisher(MarkerArray, "gait/footprints", 10)
@@ -171,14 +175,19 @@ class GaitGeneratorNode(Node):
         self.last_balance_time = self.now()
 
     def on_joint_states(self, msg: JointState) -> None:
-        """Remember the joints until the generator has started from them."""
-        if not self.ready and len(msg.name) == len(msg.position):
+        """Remember the measured joints: the start posture, and what is held after a fall."""
+        if len(msg.name) == len(msg.position) and all(math.isfinite(v) for v in msg.position):
             self.joints = dict(zip(msg.name, msg.position, strict=True))
 
     def on_robot_pose(self, msg: PoseStamped) -> None:
-        """Remember the base pose until the generator has started from it."""
-        if not self.ready:
-            self.base = matrix_from_pose(msg.pose)
+        """Remember the base pose; its height feeds the fall detector."""
+        self.base = matrix_from_pose(msg.pose)
+        self.falls.update_height(self.now(), float(self.base[2, 3]))
+
+    def on_imu(self, msg: Imu) -> None:
+        """The IMU feeds the fall detector."""
+        a, w = msg.linear_acceleration, msg.angular_velocity
+        self.falls.update_imu(self.now(), np.array([a.x, a.y, a.z]), np.array([w.x, w.y, w.z]))
 
     # --- the frame loop -----------------------------------------------------------------------------
 
@@ -192,12 +201,22 @@ class GaitGeneratorNode(Node):
         self.get_logger().info(f"standing with soles at {left} and {right}")
 
     def on_frame(self) -> None:
-        """Produce and publish the next posture."""
+        """Produce and publish the next posture (after a fall: hold the measured one, send no steps)."""
+        now = self.now()
+        if self.falls.fallen:
+            if self.ready:
+                self.get_logger().error(f"fall detected ({self.falls.reason}): no more steps; call robot_sim's "
+                                        "reset to stand the robot up")
+                self.ready = False
+                self.velocity = Velocity(0.0, 0.0, 0.0)
+            self.hold_measured()
+            self.publish_fallen()
+            return
         if not self.ready:
             if self.joints is None or self.base is None:
                 return
             self.start()
-        now = self.now()
+            self.clock_origin = None
         if self.last_cmd_time is not None and now - self.last_cmd_time > self.cmd_timeout and not self.velocity.is_zero:
             self.get_logger().info("no cmd_vel for cmd_timeout: stopping")
             self.velocity = Velocity(0.0, 0.0, 0.0)
@@ -220,6 +239,27 @@ class GaitGeneratorNode(Node):
             if posture.landed is not None or round(posture.time / self.generator.config.frame_interval) % 10 == 0:
                 self.publish_footprints(posture)
 
+    def hold_measured(self) -> None:
+        """Command the measured posture, so the interpolator follows the robot instead of fighting it."""
+        if self.joints is None:
+            return
+        msg = JointTrajectory(joint_names=list(JOINT_NAMES))
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.points = [JointTrajectoryPoint(positions=[float(self.joints[n]) for n in JOINT_NAMES],
+                                           time_from_start=Duration(seconds=self.generator.config.frame_interval
+                                                                    ).to_msg())]
+        self.targets_pub.publish(msg)
+
+    def publish_fallen(self) -> None:
+        """gait/state while fallen."""
+        values = [KeyValue(key="phase", value="fallen"), KeyValue(key="reason", value=self.falls.reason),
+                  KeyValue(key="steps", value=str(self.generator.steps_taken))]
+        status = DiagnosticStatus(level=DiagnosticStatus.ERROR, name="gait", hardware_id="hoap3",
+                                  message=f"fallen: {self.falls.reason}", values=values)
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.state_pub.publish(msg)
+
     def publish_posture(self, posture: Posture) -> None:
         """One posture on joint_targets; time_from_start is the time to reach it."""
         msg = JointTrajectory(joint_names=list(JOINT_NAMES))
@@ -235,7 +275,13 @@ class GaitGeneratorNode(Node):
                   "balance": "closed loop" if balance_live else "open loop (no balance_controller)",
                   "com_iterations": str(posture.com_iterations),
                   "com_target": f"{posture.com_target[0]:.4f} {posture.com_target[1]:.4f}",
-                  "com": f"{posture.com[0]:.4f} {posture.com[1]:.4f} {posture.com[2]:.4f}"}
+                  "com": f"{posture.com[0]:.4f} {posture.com[1]:.4f} {posture.com[2]:.4f}",
+                  "progress": f"{posture.progress:.3f}"}
+        if posture.zmp_reference is not None:
+            values["zmp_reference"] = f"{posture.zmp_reference[0]:.4f} {posture.zmp_reference[1]:.4f}"
+        support = posture.support if posture.support in ("l", "r") else None
+        yaw = posture.feet[support].yaw if support else posture.feet["l"].interpolate(posture.feet["r"], 0.5).yaw
+        values["support_yaw"] = f"{yaw:.4f}"
         for name in RANGES:
             values[f"param.{name}"] = f"{getattr(p, name):.4g}"
         for clip in posture.clips:
@@ -261,7 +307,8 @@ class GaitGeneratorNode(Node):
                                   else f"swing, support {posture.support}",
                                   values=[KeyValue(key=k, value=v) for k, v in values.items()])
         msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
+        # stamped with the simulated time at which this posture is reached (they are sent a lead ahead)
+        msg.header.stamp = Time(seconds=self.clock_origin + posture.time).to_msg()
         self.state_pub.publish(msg)
 
     def publish_footprints(self, posture: Posture) -> None:

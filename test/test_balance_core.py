@@ -1,0 +1,109 @@
+"""Balance core: CoP from the FSRs against pybullet's contact CoP, the PD offset, fall detection."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hoap3_walk.balance.controller import BalanceGains, ComOffsetController, LowPass, tilt_amplitude
+from hoap3_walk.balance.cop import centre_of_pressure, robot_cop
+from hoap3_walk.balance.fall import FallDetector
+from hoap3_walk.model.joints import JOINT_NAMES
+from hoap3_walk.model.kinematics import RobotModel
+from hoap3_walk.resources import urdf_path
+from hoap3_walk.sim.robot import HoapSim, SimConfig
+
+
+def test_standing_cop_from_noisy_fsrs_matches_the_ground_truth_contact_cop_within_3_mm():
+    sim = HoapSim(SimConfig())  # robot_sim's default FSR noise
+    model = RobotModel.from_urdf(urdf_path())
+    try:
+        q = sim.command.copy()
+        q[JOINT_NAMES.index("l_hip_roll")] += 0.03  # lean a little, so the CoP is not simply the middle
+        q[JOINT_NAMES.index("r_hip_roll")] += 0.03
+        sim.set_command(q)
+        sim.step(1500)
+        for _ in range(20):
+            sim.step(10)
+            feet = sim.feet()
+            forces = np.concatenate([feet["l"].fsr, feet["r"].fsr])
+            poses = model.link_poses(dict(zip(JOINT_NAMES, sim.joint_positions(), strict=True)), sim.base_pose())
+            estimate = robot_cop(forces, poses)
+            truth = sim.contact_cop()
+            assert np.linalg.norm(estimate - truth) <= 0.003
+    finally:
+        sim.close()
+
+
+def test_centre_of_pressure_is_none_in_the_air_and_weighted_otherwise():
+    sites = np.array([[0.0, 0.0], [1.0, 0.0]])
+    assert centre_of_pressure(np.array([0.1, 0.2]), sites) is None
+    assert np.allclose(centre_of_pressure(np.array([10.0, 30.0]), sites), [0.75, 0.0])
+    with pytest.raises(ValueError):
+        centre_of_pressure(np.ones(3), sites)
+
+
+def test_offset_follows_the_cop_error_in_the_support_foot_frame_and_is_limited():
+    gains = BalanceGains(kp=0.5, kd=0.0, cop_cutoff=200.0, max_offset=0.01)
+    controller = ComOffsetController(gains)
+    reference = np.array([1.0, 2.0])
+    offset = controller.update(0.0, reference + [0.004, 0.0], reference, support_yaw=math.pi / 2)
+    # a CoP 4 mm ahead in world x is 4 mm to the right (-y) of a foot heading +y
+    assert offset == pytest.approx([0.0, -0.002], abs=1e-9)
+    offset = controller.update(0.01, reference + [0.1, 0.0], reference, support_yaw=0.0)
+    assert np.all(np.abs(offset) <= 0.01 + 1e-12)
+
+
+def test_offset_decays_without_contact_and_the_disabled_controllers_do_nothing():
+    controller = ComOffsetController(BalanceGains(kp=0.5, cop_cutoff=200.0))
+    controller.update(0.0, np.array([0.01, 0.0]), np.zeros(2), 0.0)
+    before = np.abs(controller.offset).max()
+    controller.update(0.01, None, np.zeros(2), 0.0)
+    assert np.abs(controller.offset).max() < before
+    off = ComOffsetController(BalanceGains(enable_offset=False))
+    assert np.all(off.update(0.0, np.array([0.01, 0.0]), np.zeros(2), 0.0) == 0.0)
+    assert tilt_amplitude(BalanceGains(enable_tilt=False, max_tilt=0.1)) == 0.0
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [{"kp": -0.1}, {"kd": math.nan}, {"max_offset": 0.05}, {"max_tilt": math.radians(20)}, {"cop_cutoff": math.inf}],
+)
+def test_bad_gains_are_refused_with_a_reason(changes):
+    assert BalanceGains(**changes).check()
+    assert BalanceGains().check() is None
+
+
+def test_low_pass_filter_follows_slowly():
+    f = LowPass(1.0)
+    f.update(np.zeros(1), 0.0)
+    value = f.update(np.ones(1), 0.01)
+    assert 0.0 < value[0] < 0.1
+
+
+def test_fall_detector_sees_a_tipped_torso_within_two_tenths_of_a_second_and_recovers():
+    detector = FallDetector()
+    t = 0.0
+    for _ in range(50):
+        t += 0.01
+        assert not detector.update_imu(t, np.array([0.0, 0.0, 9.81]), np.zeros(3))
+    tipped_at = t
+    tilt = math.radians(60)
+    while not detector.update_imu(t, np.array([9.81 * math.sin(tilt), 0.0, 9.81 * math.cos(tilt)]), np.zeros(3)):
+        t += 0.01
+    assert t - tipped_at <= 0.2
+    assert "tilted" in detector.reason
+    for _ in range(30):
+        t += 0.01
+        detector.update_imu(t, np.array([0.0, 0.0, 9.81]), np.zeros(3))
+    assert detector.fallen  # not upright long enough yet
+    for _ in range(100):
+        t += 0.01
+        detector.update_imu(t, np.array([0.0, 0.0, 9.81]), np.zeros(3))
+    assert not detector.fallen
+
+
+def test_fall_detector_uses_the_base_height_and_ignores_bad_samples():
+    detector = FallDetector()
+    assert not detector.update_imu(0.0, np.array([math.nan, 0.0, 9.81]), np.zeros(3))
+    assert detector.update_height(0.1, 0.08)
