@@ -69,7 +69,7 @@ def random_field(n_vertices: int, rng: np.random.Generator) -> tuple[list[np.nda
 
 def maze(n_vertices: int, rng: np.random.Generator) -> tuple[list[np.ndarray], tuple[float, ...]]:
     """A random spanning-tree maze of 0.9 m cells; walls 5 cm thick, passages are doors 0.34-0.6 m wide."""
-    n = max(2, round(math.sqrt(n_vertices / 14.0)))
+    n = max(2, round(math.sqrt(n_vertices / 11.0)))
     cell, th = 0.9, 0.05
     parent = {}
     seen = {(0, 0)}
@@ -131,9 +131,12 @@ class Reference:
         inflated = shapely.union_all([Polygon(p).buffer(rb, quad_segs=quad_segs) for p in polys])
         room = box(bounds[0] + r, bounds[1] + r, bounds[2] - r, bounds[3] - r)
         self.free = room.difference(inflated)
-        # Visibility is tested in free space grown by 1 µm: segments grazing a straight inflated edge count.
-        self.vis_free = self.free.buffer(1e-6)
-        shapely.prepare(self.vis_free)
+        # Visibility: a segment between two points of the (convex) room is blocked only by an inflated obstacle.
+        # The obstacles are shrunk by 1 µm so that segments grazing a straight inflated edge count as visible,
+        # and kept as separate parts in an STRtree so each segment meets only the few near it.
+        parts = [g for g in getattr(inflated, "geoms", [inflated]) if not g.is_empty]
+        self.parts = [g for g in shapely.buffer(parts, -1e-6) if not g.is_empty]
+        self.tree = shapely.STRtree(self.parts)
         self.rb = rb
         # Corners where the free space bulges in (obstacle corners): the only turning points of shortest paths.
         pts, prev, nxt, ring_pairs = [], [], [], []
@@ -198,9 +201,11 @@ class Reference:
 
     def _visible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         # Shrink each segment by a hair so that touching its own end corners does not count as leaving free space.
-        d = b - a
-        lines = shapely.linestrings(np.stack([a + 1e-7 * d, b - 1e-7 * d], axis=1))
-        return shapely.covers(self.vis_free, lines)
+        lines = shapely.linestrings(np.stack([a, b], axis=1))
+        hit = self.tree.query(lines, predicate="intersects")
+        visible = np.ones(len(a), dtype=bool)
+        visible[hit[0]] = False
+        return visible
 
     def shortest(self, s: tuple[float, float], g: tuple[float, float]) -> float:
         """Length (m) of the shortest path from s to g in the inflated world, inf if there is none."""
@@ -288,7 +293,7 @@ class Grid:
 
 def _queries(ref: Reference, bounds: tuple[float, ...], count: int, rng: np.random.Generator) -> list:
     out = []
-    bigger = ref.free.buffer(-1e-4)
+    bigger = ref.free.buffer(-1e-4)  # queries strictly inside the reference's free space
     shapely.prepare(bigger)
     while len(out) < count:
         p = rng.uniform((bounds[0], bounds[1]), (bounds[2], bounds[3]), size=(4 * count, 2))

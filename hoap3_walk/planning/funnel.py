@@ -34,6 +34,12 @@ def tangent(a: Node, b: Node) -> tuple[float, float]:
     return c * ux + s * uy, -s * ux + c * uy
 
 
+def _reach(a: Node, b: Node) -> float:
+    """Length (m) of the tangent segment from node a to node b."""
+    dist2 = (b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2
+    return math.sqrt(max(0.0, dist2 - (b[2] - a[2]) ** 2))
+
+
 def _cross(ax: float, ay: float, bx: float, by: float) -> float:
     return ax * by - ay * bx
 
@@ -66,6 +72,15 @@ def funnel(start: tuple[float, float], goal: tuple[float, float], lefts: Sequenc
             if right is apex or _cross(dr[0], dr[1], d[0], d[1]) >= 0.0:
                 if left is apex or rn[:2] == left[:2] or _cross(dl[0], dl[1], d[0], d[1]) < 0.0:
                     right, dr, right_i = rn, d, i
+                elif _reach(apex, rn) < _reach(apex, left):
+                    # Circles, not points: the new right corner is met before the left one, so it is the
+                    # next corner of the path (its circle sticks out across the left tangent).
+                    path.append(rn)
+                    apex = rn
+                    left = right = apex
+                    left_i = right_i = i
+                    i += 1
+                    continue
                 else:
                     path.append(left)
                     apex, i = left, left_i
@@ -78,6 +93,13 @@ def funnel(start: tuple[float, float], goal: tuple[float, float], lefts: Sequenc
             if left is apex or _cross(dl[0], dl[1], d[0], d[1]) <= 0.0:
                 if right is apex or ln[:2] == right[:2] or _cross(dr[0], dr[1], d[0], d[1]) > 0.0:
                     left, dl, left_i = ln, d, i
+                elif _reach(apex, ln) < _reach(apex, right):
+                    path.append(ln)
+                    apex = ln
+                    left = right = apex
+                    left_i = right_i = i
+                    i += 1
+                    continue
                 else:
                     path.append(right)
                     apex, i = right, right_i
@@ -86,8 +108,55 @@ def funnel(start: tuple[float, float], goal: tuple[float, float], lefts: Sequenc
                     i += 1
                     continue
         i += 1
-    path.append((goal[0], goal[1], 0.0))
+    if path[-1][:2] != (goal[0], goal[1]) or len(path) == 1:
+        path.append((goal[0], goal[1], 0.0))
     return path
+
+
+def _sweep(din: tuple[float, float], dout: tuple[float, float], sigma: float) -> float:
+    """Signed turn (rad) at a node, positive in its wrapping sense (ccw for left nodes)."""
+    turn = math.atan2(_cross(din[0], din[1], dout[0], dout[1]), din[0] * dout[0] + din[1] * dout[1])
+    return turn if sigma > 0 else -turn
+
+
+def _passes(a: Node, b: Node, c: Node) -> bool:
+    """Whether the tangent segment from node a to node b keeps node c on its side at distance >= |sigma_c|."""
+    try:
+        d = tangent(a, b)
+    except FunnelBlockedError:
+        return False
+    # Tangent points: p = centre - sigma * left normal of d.
+    ax, ay = a[0] + a[2] * d[1], a[1] - a[2] * d[0]
+    bx, by = b[0] + b[2] * d[1], b[1] - b[2] * d[0]
+    ex, ey = bx - ax, by - ay
+    den = ex * ex + ey * ey
+    t = 0.0 if den == 0 else max(0.0, min(1.0, ((c[0] - ax) * ex + (c[1] - ay) * ey) / den))
+    dist = math.hypot(c[0] - ax - t * ex, c[1] - ay - t * ey)
+    side = _cross(d[0], d[1], c[0] - ax, c[1] - ay)
+    return dist >= abs(c[2]) and (side > 0) == (c[2] > 0)
+
+
+def tighten(nodes: Sequence[Node]) -> list[Node]:
+    """Drop corner nodes the path turns away from (it never touches their circle).
+
+    With circles closer than r to each other on one side the funnel can pick one whose circle the taut path
+    passes by: the path would turn against that node's side there (a small negative sweep). Removing it and
+    joining its neighbours by their own tangent is the taut path; the clearance check still follows.
+    """
+    out = list(nodes)
+    changed = True
+    while changed and len(out) > 2:
+        changed = False
+        for j in range(1, len(out) - 1):
+            try:
+                din, dout = tangent(out[j - 1], out[j]), tangent(out[j], out[j + 1])
+            except FunnelBlockedError:
+                continue
+            if -0.5 * math.pi < _sweep(din, dout, out[j][2]) < -1e-9 and _passes(out[j - 1], out[j + 1], out[j]):
+                del out[j]
+                changed = True
+                break
+    return out
 
 
 def polyline(nodes: Sequence[Node], max_step: float) -> list[tuple[float, float]]:
@@ -103,8 +172,7 @@ def polyline(nodes: Sequence[Node], max_step: float) -> list[tuple[float, float]
         side = 1.0 if sigma > 0 else -1.0
         rho = abs(sigma)
         din, dout = dirs[j - 1], dirs[j]
-        turn = math.atan2(_cross(din[0], din[1], dout[0], dout[1]), din[0] * dout[0] + din[1] * dout[1])
-        sweep = side * turn
+        sweep = _sweep(din, dout, sigma)
         if sweep < 0.0:
             sweep = 0.0 if sweep > -1e-7 else sweep + 2.0 * math.pi
         # Outward normal at the incoming tangent point: the circle centre is on the `side` of the path.

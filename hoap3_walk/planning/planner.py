@@ -22,7 +22,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from hoap3_walk.planning.funnel import FunnelBlockedError, funnel, polyline
+from hoap3_walk.planning.funnel import FunnelBlockedError, funnel, polyline, tighten
 from hoap3_walk.planning.geometry import segment_segment_distance
 from hoap3_walk.planning.navmesh import NavMesh, WorldError, as_bounds, check_polygons
 
@@ -120,7 +120,7 @@ def plan_path(obstacles: object, start: object, goal: object, r: float, bounds: 
 
 
 def plan(mesh: NavMesh, start: object, goal: object, r: float, max_candidates: int = 16,
-         max_expansions: int = 200_000, arrivals: int = 3, slack: float = 0.3) -> PlanResult:
+         max_expansions: int = 200_000, arrivals: int = 3, slack: float = 0.2) -> PlanResult:
     """Plan on a prebuilt mesh; see `plan_path`.
 
     `max_candidates` bounds how many channels get a funnel; `arrivals` is how many different channels may pass
@@ -293,7 +293,7 @@ def _evaluate(mesh: NavMesh, s: tuple[float, float], g: tuple[float, float], r: 
         rights.append((xs[b], ys[b]))
     re = r + MARGIN
     try:
-        nodes = funnel(s, g, lefts, rights, re)
+        nodes = tighten(funnel(s, g, lefts, rights, re))
         pts = np.array(polyline(nodes, ARC_STEP), dtype=float)
     except FunnelBlockedError as error:
         return str(error)
