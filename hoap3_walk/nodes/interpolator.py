@@ -25,7 +25,8 @@ process's subscriptions have settled and its view of the clock is fresh), nor wh
 to `joint_commands`. The current posture starts as the measured one, so the first move starts where
 the robot is; postures that arrive before are queued.
 
-Pacing: then one tick is sent per tick of simulated time (`/clock`, use_sim_time true), holding the
+Pacing: then one tick is sent per tick of simulated time, checked at every `/clock` update (with
+use_sim_time true; otherwise once a batch on the wall clock), holding the
 last posture when the queue is empty, `lead_batches` batches ahead of the clock, so robot_sim does
 not run dry while the latency stays a couple of batches (about 20 ms). When this process was held up
 long enough for the clock to reach the last tick sent (an underrun: robot_sim may have held its
@@ -49,6 +50,7 @@ the interpolator starts again from the next `joint_states`.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 import time
@@ -59,10 +61,13 @@ from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import JumpThreshold, TimeJump
 from rclpy.duration import Duration as RclpyDuration
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -173,15 +178,28 @@ class Interpolator(Node):
         self.log_pub = self.create_publisher(Float64MultiArray, "data_log", 100)
         self.status_pub = self.create_publisher(DiagnosticArray, "interpolator/status", 10)
         self.create_subscription(JointTrajectory, "joint_targets", self.on_target, 50)
-        self.create_subscription(JointState, "joint_states", self.on_joint_states, 10)
-        self.create_subscription(Imu, "imu/data_raw", self.on_imu, 10)
-        self.create_subscription(Float64MultiArray, "foot_pressure", self.on_foot_pressure, 10)
-        # checked twice a batch, so a batch goes out at most half a batch after it is due
-        self.create_timer(self.batch_ticks * self.tick / 2, self.on_feed)
+        # The sensors are only read for the data log (once per posture): keep their latest bytes and
+        # deserialize on demand, which saves most of this process's time per sensor message.
+        self.raw: dict[str, bytes | None] = {"joint_states": None, "imu/data_raw": None, "foot_pressure": None}
+        self.decoded: dict[str, bytes | None] = dict(self.raw)
+        # Best effort (the sensor data QoS) matches any publisher, so these need no QoS event handlers,
+        # which would cost every turn of the executor.
+        quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
+        self.create_subscription(JointState, "joint_states", self.on_raw_joint_states, qos_profile_sensor_data,
+                                 raw=True, event_callbacks=quiet)
+        for topic, msg_type in (("imu/data_raw", Imu), ("foot_pressure", Float64MultiArray)):
+            self.create_subscription(msg_type, topic, functools.partial(self.raw.__setitem__, topic),
+                                     qos_profile_sensor_data, raw=True, event_callbacks=quiet)
         self.create_timer(1.0, self.publish_status)
-        self.jump_handle = self.get_clock().create_jump_callback(
-            JumpThreshold(min_forward=None, min_backward=RclpyDuration(nanoseconds=-1), on_clock_change=False),
-            post_callback=self.on_time_jump)
+        if self.get_parameter("use_sim_time").value:
+            # Feed on every /clock update: the freshest view of the simulated time, and no timer that
+            # would cost another turn of the executor per update.
+            self.jump_handle = self.get_clock().create_jump_callback(
+                JumpThreshold(min_forward=RclpyDuration(nanoseconds=1), min_backward=RclpyDuration(nanoseconds=-1),
+                              on_clock_change=False),
+                post_callback=self.on_time_jump)
+        else:
+            self.create_timer(self.batch_ticks * self.tick, self.on_feed)
         self.get_logger().info(f"queue of {capacity} postures, batches of {self.batch_ticks} ticks of "
                                f"{self.tick * 1e3:g} ms; waiting for joint_states")
 
@@ -192,8 +210,13 @@ class Interpolator(Node):
                 self.interpolator.default_step_size = parameter.value
 
     def on_time_jump(self, jump: TimeJump) -> None:
-        """The clock went back (robot_sim restarted, a bag replayed): forget, start again from joint_states."""
-        if jump.delta.nanoseconds >= 0:
+        """A /clock update: feed robot_sim.
+
+        When the clock went back (robot_sim restarted, a bag replayed), forget the queue and start again
+        from joint_states.
+        """
+        if jump.delta.nanoseconds > 0:
+            self.on_feed()
             return
         self.get_logger().warn(f"the simulated clock went back by {-jump.delta.nanoseconds * 1e-9:.3f} s: "
                                f"{self.queue.clear()} queued postures forgotten, restarting from joint_states")
@@ -232,6 +255,27 @@ class Interpolator(Node):
             self.get_logger().warn(f"posture queue full ({self.queue.capacity}): dropped the oldest posture "
                                    f"({self.queue.overflows} so far)", throttle_duration_sec=2.0)
             self.overflows_logged = self.queue.overflows
+
+    def on_raw_joint_states(self, data: bytes) -> None:
+        """Keep the latest joint_states; until started, each one is read (the start waits for them)."""
+        self.raw["joint_states"] = data
+        if not self.interpolator.started or self.restart_pending:
+            self.read_sensors()
+
+    def read_sensors(self) -> None:
+        """Deserialize and check the sensor messages that came since the last call."""
+        readers = {"joint_states": (JointState, self.on_joint_states), "imu/data_raw": (Imu, self.on_imu),
+                   "foot_pressure": (Float64MultiArray, self.on_foot_pressure)}
+        for topic, (msg_type, read) in readers.items():
+            data = self.raw[topic]
+            if data is not None and data is not self.decoded[topic]:
+                self.decoded[topic] = data
+                try:
+                    msg = deserialize_message(data, msg_type)
+                except Exception as error:  # the bytes are outside input: never let them end the node
+                    self.refuse(topic, f"cannot deserialize: {error}")
+                    continue
+                read(msg)
 
     def on_joint_states(self, msg: JointState) -> None:
         """Keep the encoder values; the first message starts the interpolation from them."""
@@ -338,6 +382,7 @@ class Interpolator(Node):
 
     def publish_data_log(self, event: Take, now: float, start_time: float) -> None:
         """The §VI data log record of a posture taken from the queue, with the latest sensor values."""
+        self.read_sensors()
         record = datalog.make_record(time=now, start_time=start_time, sequence=event.sequence, steps=event.steps,
                                      step_size=event.step_size, fsr=self.fsr, accel=self.accel, gyro=self.gyro,
                                      encoder=self.encoder, command=event.target)
