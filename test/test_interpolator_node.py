@@ -211,10 +211,8 @@ def test_nothing_is_sent_before_joint_states_then_one_tick_per_tick_from_the_mea
     k0 = int(np.argmin(np.abs(times - fields["start_time"])))
     assert times[k0] == pytest.approx(fields["start_time"], abs=1e-7)
     start, end = angles_to_encoder(measured), angles_to_encoder(goal)
-    move = angles_to_encoder(positions[k0:k0 + 100])  # every tick lies on whole counts only at the ends
     expected = start + (end - start) * np.arange(1, 101)[:, None] / 100
     assert np.allclose(encoder_to_angles(expected), positions[k0:k0 + 100], atol=1e-12)
-    assert np.array_equal(move[-1], end)
     assert np.array_equal(positions[k0 + 99], encoder_to_angles(end))  # ends exactly on the target's counts
     assert np.array_equal(positions[:k0], np.tile(quantized(measured), (k0, 1)))
     assert np.array_equal(positions[k0 + 100:], np.tile(encoder_to_angles(end), (len(times) - k0 - 100, 1)))
