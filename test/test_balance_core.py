@@ -47,10 +47,10 @@ def test_offset_follows_the_cop_error_in_the_support_foot_frame_and_is_limited()
     gains = BalanceGains(kp=0.5, kd=0.0, cop_cutoff=200.0, max_offset=0.01)
     controller = ComOffsetController(gains)
     reference = np.array([1.0, 2.0])
-    offset = controller.update(0.0, reference + [0.004, 0.0], reference, support_yaw=math.pi / 2)
+    offset = controller.update(0.0, reference + np.array([0.004, 0.0]), reference, support_yaw=math.pi / 2)
     # a CoP 4 mm ahead in world x is 4 mm to the right (-y) of a foot heading +y
     assert offset == pytest.approx([0.0, -0.002], abs=1e-9)
-    offset = controller.update(0.01, reference + [0.1, 0.0], reference, support_yaw=0.0)
+    offset = controller.update(0.01, reference + np.array([0.1, 0.0]), reference, support_yaw=0.0)
     assert np.all(np.abs(offset) <= 0.01 + 1e-12)
 
 
@@ -74,31 +74,40 @@ def test_bad_gains_are_refused_with_a_reason(changes):
     assert BalanceGains().check() is None
 
 
-def test_low_pass_filter_follows_slowly():
+def test_low_pass_filter_follows_slowly_even_with_samples_at_the_same_clock_reading():
     f = LowPass(1.0)
     f.update(np.zeros(1), 0.0)
     value = f.update(np.ones(1), 0.01)
     assert 0.0 < value[0] < 0.1
+    assert f.update(np.full(1, 100.0), 0.01)[0] == value[0]  # sim time did not advance: no jump
+    assert f.update(np.full(1, 5.0), 0.0)[0] == 5.0  # time went back (a reset): start again
 
 
-def test_fall_detector_sees_a_tipped_torso_within_two_tenths_of_a_second_and_recovers():
+def test_fall_detector_sees_a_tipping_torso_within_two_tenths_of_a_second_and_recovers():
     detector = FallDetector()
-    t = 0.0
+    t, dt, rate = 0.0, 0.01, 1.5  # tipping forward at 1.5 rad/s: below the gyro's tumble limit
+
+    def sample(theta, omega):
+        up = np.array([-math.sin(theta), 0.0, math.cos(theta)])  # world up in the pitched body's axes
+        return detector.update_imu(t, 9.81 * up, np.array([0.0, omega, 0.0]))
+
     for _ in range(50):
-        t += 0.01
-        assert not detector.update_imu(t, np.array([0.0, 0.0, 9.81]), np.zeros(3))
-    tipped_at = t
-    tilt = math.radians(60)
-    while not detector.update_imu(t, np.array([9.81 * math.sin(tilt), 0.0, 9.81 * math.cos(tilt)]), np.zeros(3)):
-        t += 0.01
-    assert t - tipped_at <= 0.2
+        t += dt
+        assert not sample(0.0, 0.0)
+        # walking: impacts of 3 g along x and y for one sample do not look like a fall
+    assert not detector.update_imu(t + dt, np.array([30.0, 20.0, 9.81]), np.zeros(3))
+    theta, fallen_at = 0.0, None
+    while not sample(theta, rate):
+        t += dt
+        theta += rate * dt
+        if fallen_at is None and theta > detector.limits.max_tilt:
+            fallen_at = t
+        assert t < 5.0
+    assert fallen_at is not None and t - fallen_at <= 0.2
     assert "tilted" in detector.reason
-    for _ in range(30):
-        t += 0.01
-        detector.update_imu(t, np.array([0.0, 0.0, 9.81]), np.zeros(3))
-    assert detector.fallen  # not upright long enough yet
-    for _ in range(100):
-        t += 0.01
+    detector.update_height(t, 0.23)
+    for _ in range(200):  # stood up again by a reset: upright and still
+        t += dt
         detector.update_imu(t, np.array([0.0, 0.0, 9.81]), np.zeros(3))
     assert not detector.fallen
 

@@ -63,8 +63,10 @@ class LowPass:
     def update(self, value: np.ndarray, time: float) -> np.ndarray:
         """Filter a new sample taken at `time` (s)."""
         value = np.asarray(value, dtype=float)
-        if self.value is None or self.time is None or time <= self.time:
+        if self.value is None or self.time is None or time < self.time:  # first sample, or time went back
             self.value, self.time = value.copy(), time
+            return self.value.copy()
+        if time == self.time:  # a second sample at the same clock reading adds no time to filter over
             return self.value.copy()
         alpha = 1.0 - math.exp(-(time - self.time) / self.time_constant)
         self.value = self.value + alpha * (value - self.value)

@@ -150,8 +150,13 @@ class GaitGenerator:
 
     # --- inputs -------------------------------------------------------------------------------------
 
-    def reset(self, left: Pose2D, right: Pose2D, root_height: float | None = None) -> None:
-        """Stand in double support with the soles at `left` and `right` (world)."""
+    def reset(self, left: Pose2D, right: Pose2D, root_height: float | None = None,
+              com_xy: np.ndarray | None = None) -> None:
+        """Stand in double support with the soles at `left` and `right` (world).
+
+        `com_xy` (m, world) is where the robot's CoM is now (default: between the foot centres); the
+        generator holds it there until it walks, so that its first posture does not jerk the robot.
+        """
         self.feet = {"l": left, "r": right}
         self.time = 0.0
         self.phase_time = 0.0
@@ -159,7 +164,8 @@ class GaitGenerator:
         self.stop_requested = False
         self.height = self.params.root_height if root_height is None else root_height
         self.height_start = self.height
-        middle = self._middle(self.feet)
+        middle = self._middle(self.feet) if com_xy is None else np.array(com_xy, dtype=float)
+        self.stand_point = middle
         self.root_xy = middle.copy()
         self.last_target: np.ndarray | None = None
         self.tilt_end: tuple[str, float] | None = None  # (side, tilt) at the end of the last swing
@@ -276,8 +282,7 @@ class GaitGenerator:
     # --- the plan -----------------------------------------------------------------------------------
 
     def _standing(self) -> PlannedPhase:
-        middle = self._middle(self.feet)
-        return PlannedPhase(Phase.STANDING, math.inf, "both", middle, middle)
+        return PlannedPhase(Phase.STANDING, math.inf, "both", self.stand_point, self.stand_point)
 
     def _wants_to_move(self, queued: int = 0) -> bool:
         return len(self.footsteps) > queued or (self.params.moving and not self.stop_requested)
@@ -331,7 +336,7 @@ class GaitGenerator:
         if not self.plan:
             feet = dict(self.feet)
             support = other(self._first_swing())
-            self.plan.append(PlannedPhase(Phase.START, transfer, "both", self._middle(feet),
+            self.plan.append(PlannedPhase(Phase.START, transfer, "both", self.stand_point,
                                           self._centre(support, feet), towards=support))
         covered = self.plan[0].duration - self.phase_time + sum(x.duration for x in self.plan[1:])
         queued = sum(1 for x in self.plan if x.from_queue)
@@ -450,6 +455,7 @@ class GaitGenerator:
             self.steps_taken += 1
         if current.phase is Phase.RETURN:
             self.stop_requested = False
+            self.stand_point = current.zmp_to
         if len(self.plan) == 1:  # the static CoM reference plans no further than the current phase
             self._extend_plan(current.duration - self.phase_time + self.config.frame_interval)
         self.phase_time -= current.duration

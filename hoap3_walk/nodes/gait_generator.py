@@ -55,7 +55,7 @@ class GaitGeneratorNode(Node):
                        "foot) or 'preview' (ZMP preview control)", read_only=True)
         self.stamped = declare(self, "stamped", False, "cmd_vel is TwistStamped (Nav2 in Jazzy) instead of Twist",
                                read_only=True)
-        self.lead = declare(self, "lead_time", 0.1, "how far ahead of the simulated clock postures are sent (s): "
+        self.lead = declare(self, "lead_time", 0.03, "how far ahead of the simulated clock postures are sent (s): "
                             "the interpolator's queue absorbs scheduling hiccups", 0.0, 1.0)
         self.cmd_timeout = declare(self, "cmd_timeout", 0.5, "seconds without cmd_vel before the robot stops",
                                    0.05, 10.0)
@@ -196,7 +196,8 @@ class GaitGeneratorNode(Node):
         model = self.generator.model
         poses = model.link_poses(self.joints, self.base)
         left, right = (Pose2D.from_matrix(poses[f"{s}_sole"]) for s in ("l", "r"))
-        self.generator.reset(left, right, root_height=float(self.base[2, 3]))
+        com = model.centre_of_mass(self.joints, self.base)
+        self.generator.reset(left, right, root_height=float(self.base[2, 3]), com_xy=com[:2])
         self.ready = True
         self.get_logger().info(f"standing with soles at {left} and {right}")
 
