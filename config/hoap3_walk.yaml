@@ -17,3 +17,55 @@
       foot_pressure: 100.0
       tracking: 100.0
       clock: 200.0
+    wait_for_commands: true    # lockstep while a controller drives the robot
+    command_wait: 0.5          # s of wall time the lockstep waits before holding the posture
+
+/**/interpolator:
+  ros__parameters:
+    use_sim_time: true
+    queue_capacity: 64         # postures; a full queue drops its oldest
+    batch_ticks: 10            # 1 ms ticks per joint_commands message
+    lead_batches: 2            # batches sent ahead of the clock
+    max_lead_batches: 8
+    default_step_size: 10.0    # encoder pulses per tick, for postures without a duration
+
+/**/gait_generator:
+  ros__parameters:
+    use_sim_time: true
+    frame_interval: 0.01       # s between postures
+    com_reference: preview     # "static": the paper's CoM over the support foot; "preview": ZMP preview control
+    stamped: false             # cmd_vel as TwistStamped (Nav2) instead of Twist
+    cmd_timeout: 0.5           # s without cmd_vel before stopping
+    lead_time: 0.03            # s postures are sent ahead of the clock
+    gait:
+      step_height: 0.02        # m
+      step_duration: 0.8       # s per step (CoM transfer + swing)
+      double_support_ratio: 0.5
+      root_height: 0.225       # m, base_link above the floor while walking
+      foot_width: 0.084        # m between the sole centres
+
+/**/balance_controller:
+  ros__parameters:
+    use_sim_time: true
+    kp: 0.15                   # CoM offset per CoP error (m/m)
+    kd: 0.0
+    max_offset: 0.02           # m
+    max_tilt: 0.0087           # rad (0.5 degrees), leg-base tilt overshoot
+    cop_cutoff: 0.5            # Hz
+    enable_offset: true
+    enable_tilt: true
+
+/**/planner:
+  ros__parameters:
+    use_sim_time: true
+    clearance: 0.15            # m: the robot's half width with its arms, plus a margin
+    world_file: ""             # "" = the package's config/world.yaml
+
+/**/path_follower:
+  ros__parameters:
+    use_sim_time: true
+
+/**/recorder:
+  ros__parameters:
+    use_sim_time: true
+    output: ""                 # "" = runs/<timestamp>/run.mcap
