@@ -157,3 +157,20 @@ def test_leg_joints_stay_within_limits():
         q = generator.step().q
         legs = LEG_INDICES["l"] + LEG_INDICES["r"]
         assert np.all(q[legs] >= low[legs] - 1e-9) and np.all(q[legs] <= high[legs] + 1e-9)
+
+
+def test_footsteps_given_during_the_return_phase_are_walked_after_it():
+    generator = standing_generator()
+    generator.set_parameters(generator.params.with_changes(step_length=0.03))
+    while generator.steps_taken < 2:
+        generator.step()
+    generator.request_stop()
+    while generator.phase is not Phase.RETURN:
+        generator.step()
+    width = generator.params.foot_width
+    target = Footstep("r", generator.feet["l"].compose(Pose2D(0.03, -width, 0.0)))
+    generator.add_footsteps([target])
+    for _ in range(400):
+        if generator.step().landed == target:
+            break
+    assert generator.feet["r"] == target.pose

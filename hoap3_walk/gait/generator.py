@@ -461,6 +461,8 @@ class GaitGenerator:
         self.phase_time -= current.duration
         self.plan.pop(0)
         self._begin_current()
+        if self.plan[0].phase is Phase.STANDING and self._wants_to_move():
+            self._replan()  # footsteps or a velocity that came during the return phase: walk again
         return landed
 
     def _zmp_at(self, planned: PlannedPhase, t: float) -> np.ndarray:
