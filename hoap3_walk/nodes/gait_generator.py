@@ -37,9 +37,10 @@ from hoap3_walk.gait.footsteps import FOOT_LENGTH, FOOT_WIDTH, Footstep, foot_ce
 from hoap3_walk.gait.generator import GaitGenerator, GeneratorConfig, Phase, Posture
 from hoap3_walk.gait.parameters import RANGES, GaitParameters
 from hoap3_walk.gait.planar import Pose2D
-from hoap3_walk.model.joints import JOINT_NAMES
+from hoap3_walk.model.joints import JOINT_NAMES, joint_table
 from hoap3_walk.nodes.convert import matrix_from_pose, pose_from_matrix
 from hoap3_walk.nodes.params import declare, refuse_non_finite
+from hoap3_walk.resources import urdf_path
 
 BALANCE_TIMEOUT = 0.5  # s of sim time without balance messages before the gait says it is open loop
 
@@ -87,6 +88,8 @@ class GaitGeneratorNode(Node):
         self.create_subscription(PoseStamped, "tracking/robot_pose", self.on_robot_pose, 10)
         self.create_subscription(Imu, "imu/data_raw", self.on_imu, 20)
         self.falls = FallDetector()
+        table = joint_table(urdf_path())
+        self.lower, self.upper = np.array([j.lower for j in table]), np.array([j.upper for j in table])
         self.targets_pub = self.create_publisher(JointTrajectory, "joint_targets", 50)
         self.state_pub = self.create_publisher(DiagnosticArray, "gait/state", 10)
         self.footprints_pub = self.create_publisher(MarkerArray, "gait/footprints", 10)
@@ -246,7 +249,8 @@ class GaitGeneratorNode(Node):
             return
         msg = JointTrajectory(joint_names=list(JOINT_NAMES))
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.points = [JointTrajectoryPoint(positions=[float(self.joints[n]) for n in JOINT_NAMES],
+        measured = np.clip([self.joints[n] for n in JOINT_NAMES], self.lower, self.upper)  # encoders overshoot
+        msg.points = [JointTrajectoryPoint(positions=measured.tolist(),
                                            time_from_start=Duration(seconds=self.generator.config.frame_interval
                                                                     ).to_msg())]
         self.targets_pub.publish(msg)

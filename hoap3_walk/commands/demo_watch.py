@@ -1,0 +1,195 @@
+"""The demo's eyes on the running graph.
+
+It collects what it needs over DDS, asks for the plan, shows progress, and at the end turns it into the
+summary and pictures (`Outcome.finish`).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hoap3_walk.gait.footsteps import Footstep
+from hoap3_walk.gait.planar import Pose2D
+from hoap3_walk.report.filmstrip import RobotState, closest_approach, filmstrip
+from hoap3_walk.report.pictures import draw_cop, draw_footprints
+from hoap3_walk.report.summary import goal_errors, path_deviation_rms
+
+SAMPLE_PERIOD = 0.1  # s of simulated time between the robot states kept for the filmstrip and distances
+
+
+@dataclass
+class Outcome:
+    """Everything the demo saw of the run."""
+
+    start: tuple[float, float, float]
+    goal: tuple[float, float, float]
+    states: list[RobotState] = field(default_factory=list)
+    landed: list[Footstep] = field(default_factory=list)
+    cop: list[tuple[float, float, float]] = field(default_factory=list)
+    reference: list[tuple[float, float, float]] = field(default_factory=list)
+    falls: int = 0
+    follower: dict[str, str] = field(default_factory=dict)
+    sim_start: float = math.nan
+    sim_end: float = math.nan
+    message: str = ""
+
+    def finish(self, world, planned, clearance: float, out: Path, wall_time: float) -> dict:
+        """Compute the summary and write the pictures into `out`."""
+        track = np.array([s.base[:2, 3] for s in self.states]) if self.states else np.zeros((0, 2))
+        final = Pose2D.from_matrix(self.states[-1].base) if self.states else Pose2D(*self.start)
+        goal_error, heading_error = goal_errors((final.x, final.y, final.yaw), self.goal)
+        reached = self.follower.get("state") == "reached"
+        distance, contacts = closest_approach(world, self.states[:: max(1, len(self.states) // 400)])
+        draw_footprints(world, planned, self.landed, track, clearance, str(out / "footprints.png"),
+                        title=f"{len(self.landed)} steps, goal error {goal_error * 100:.1f} cm, "
+                              f"{'reached' if reached else 'not reached'}")
+        cop = np.array(self.cop) if self.cop else np.zeros((0, 3))
+        reference = np.array(self.reference) if self.reference else np.zeros((0, 3))
+        draw_cop(cop[:, 0] if len(cop) else cop, cop[:, 1:] if len(cop) else cop, reference, str(out / "cop.png"))
+        filmstrip(world, self.states, str(out / "filmstrip.png"))
+        # base_footprint (REP-120) lies under base_link on the floor: its track against the plan
+        deviation = path_deviation_rms(track[len(track) // 20:], planned.path) if len(track) else math.nan
+        sim_time = self.sim_end - self.sim_start
+        return {"reached_goal": reached, "goal_error_m": goal_error, "goal_heading_error_deg": heading_error,
+                "steps": len(self.landed), "falls": self.falls, "min_obstacle_distance_m": distance,
+                "robot_obstacle_contacts": contacts, "path_deviation_rms_m": deviation,
+                "path_length_m": float(planned.length), "path_clearance_m": float(planned.clearance),
+                "clearance_m": clearance, "sim_time_s": sim_time, "wall_time_s": wall_time,
+                "follower_state": self.follower.get("state", ""), "follower_reason": self.follower.get("reason", ""),
+                "message": self.message, "start": list(self.start), "goal": list(self.goal)}
+
+
+def _values(msg) -> dict[str, str]:
+    return {kv.key: kv.value for kv in msg.status[0].values} if msg.status else {}
+
+
+def watch(world, start, goal, planned, args, out: Path, stop: threading.Event) -> Outcome:
+    """Wait for the graph, request the plan, follow the walk until it ends or times out."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PointStamped, PoseStamped
+    from nav_msgs.srv import GetPlan
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+
+    from hoap3_walk.nodes.convert import matrix_from_pose, seconds
+
+    outcome = Outcome(tuple(start), tuple(goal))
+    lock = threading.Lock()
+    seen = {"pose": None, "joints": None, "gait": {}, "last_sample": -math.inf, "fallen": False}
+    rclpy.init()
+    node = Node("hoap3_walk_demo", parameter_overrides=[Parameter("use_sim_time", value=True)])
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+
+    def now() -> float:
+        return node.get_clock().now().nanoseconds * 1e-9
+
+    def on_pose(msg):
+        with lock:
+            seen["pose"] = matrix_from_pose(msg.pose)
+            t = seconds(msg.header.stamp)
+            if seen["joints"] is not None and t - seen["last_sample"] >= SAMPLE_PERIOD and not math.isnan(
+                    outcome.sim_start):
+                outcome.states.append(RobotState(t, seen["pose"], dict(seen["joints"])))
+                seen["last_sample"] = t
+
+    def on_joints(msg):
+        with lock:
+            seen["joints"] = dict(zip(msg.name, msg.position, strict=False))
+
+    def on_gait(msg):
+        values = _values(msg)
+        with lock:
+            seen["gait"] = values
+            if "landed" in values and not math.isnan(outcome.sim_start):
+                side, x, y, yaw = values["landed"].split()
+                outcome.landed.append(Footstep(side, Pose2D(float(x), float(y), float(yaw))))
+            fallen = values.get("phase") == "fallen"
+            if fallen and not seen["fallen"]:
+                outcome.falls += 1
+            seen["fallen"] = fallen
+
+    def on_follower(msg):
+        with lock:
+            outcome.follower = _values(msg)
+
+    def on_point(target):
+        def keep(msg):
+            with lock:
+                if not math.isnan(outcome.sim_start):
+                    target.append((seconds(msg.header.stamp), msg.point.x, msg.point.y))
+        return keep
+
+    node.create_subscription(PoseStamped, "tracking/robot_pose", on_pose, 20)
+    node.create_subscription(JointState, "joint_states", on_joints, 20)
+    node.create_subscription(DiagnosticArray, "gait/state", on_gait, 200)
+    node.create_subscription(DiagnosticArray, "path_follower/status", on_follower, 10)
+    node.create_subscription(PointStamped, "cop", on_point(outcome.cop), 50)
+    node.create_subscription(PointStamped, "cop/reference", on_point(outcome.reference), 50)
+    client = node.create_client(GetPlan, "plan_path")
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        deadline = time.monotonic() + 180.0
+        while not (seen["gait"].get("phase") == "standing" and client.service_is_ready()
+                   and outcome.follower.get("state")):
+            if time.monotonic() > deadline or stop.is_set():
+                outcome.message = "the graph did not come up within 180 s (see graph.log)"
+                print(f"hoap3-walk demo: {outcome.message}")
+                return outcome
+            time.sleep(0.1)
+        request = GetPlan.Request()
+        request.start.header.frame_id = request.goal.header.frame_id = "map"
+        with lock:
+            base = Pose2D.from_matrix(seen["pose"])
+        request.start.pose.position.x, request.start.pose.position.y = base.x, base.y
+        request.goal.pose.position.x, request.goal.pose.position.y = goal[0], goal[1]
+        request.goal.pose.orientation.z, request.goal.pose.orientation.w = math.sin(goal[2] / 2), math.cos(goal[2] / 2)
+        outcome.sim_start = now()
+        future = client.call_async(request)
+        while not future.done():
+            time.sleep(0.05)
+        if not future.result().plan.poses:
+            outcome.message = "the planner found no path (see graph.log)"
+            print(f"hoap3-walk demo: {outcome.message}")
+            return outcome
+        print(f"hoap3-walk demo: walking {planned.length:.2f} m to {goal[:2]}")
+        last_print, walking_seen = 0.0, False
+        while True:
+            with lock:
+                state = outcome.follower.get("state", "")
+                gait = dict(seen["gait"])
+            walking_seen = walking_seen or state == "walking"
+            elapsed = now() - outcome.sim_start
+            if walking_seen and state in ("reached", "failed"):
+                outcome.message = f"path follower: {state} {outcome.follower.get('reason', '')}".strip()
+                break
+            if elapsed > args.timeout:
+                outcome.message = f"gave up after {args.timeout:.0f} s of simulated time"
+                break
+            if time.monotonic() - last_print > 2.0:
+                last_print = time.monotonic()
+                print(f"  t = {elapsed:6.1f} s  {state:8s} progress {float(outcome.follower.get('progress', 0)):.2f}"
+                      f" m, {len(outcome.landed)} steps, phase {gait.get('phase', '?')}", flush=True)
+            time.sleep(0.1)
+        # let the robot settle in double support before the last state is taken
+        settle = now()
+        while now() - settle < 1.0 and time.monotonic() - last_print < 30:
+            time.sleep(0.05)
+        print(f"hoap3-walk demo: {outcome.message}")
+        return outcome
+    finally:
+        outcome.sim_end = now() if not math.isnan(outcome.sim_start) else outcome.sim_start
+        executor.shutdown()
+        spinner.join(timeout=5.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
