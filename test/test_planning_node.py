@@ -1,6 +1,5 @@
 import itertools
 import math
-import threading
 import time
 
 import pytest
@@ -8,7 +7,6 @@ import rclpy
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from visualization_msgs.msg import Marker, MarkerArray
@@ -27,23 +25,19 @@ def pose(x, y):
 
 
 @pytest.fixture
-def graph():
-    rclpy.init()
+def graph(ros):
+    # the test process's one rclpy context and executor (conftest): another init would break the others
     planner = Planner()
     client_node = rclpy.create_node("planner_test_client")
-    executor = MultiThreadedExecutor()
-    executor.add_node(planner)
-    executor.add_node(client_node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
+    ros.add_node(planner)
+    ros.add_node(client_node)
     try:
         yield planner, client_node
     finally:
-        executor.shutdown()
+        ros.remove_node(planner)
+        ros.remove_node(client_node)
         planner.destroy_node()
         client_node.destroy_node()
-        rclpy.try_shutdown()
-        thread.join(timeout=5)
 
 
 def call(client, start, goal, timeout=10.0):
