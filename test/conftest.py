@@ -10,6 +10,11 @@ import time
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
+
+# The machines are shared and noisy: no per-example time limit (properties are checked, not speed).
+settings.register_profile("shared_machine", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("shared_machine")
 
 # Before any rclpy.init(): this run's nodes must not hear another run's (nor a developer's graph).
 os.environ["ROS_DOMAIN_ID"] = str(20 + os.getpid() % 200)
