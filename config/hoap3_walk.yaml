@@ -64,6 +64,7 @@
 /**/path_follower:
   ros__parameters:
     use_sim_time: true
+    lookahead_steps: 4         # enough footsteps ahead for the gait's 1.6 s CoM preview to see the walk go on
 
 /**/recorder:
   ros__parameters:

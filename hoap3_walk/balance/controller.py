@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+MAX_ERROR = 0.08  # m, per axis
+
 
 @dataclass
 class BalanceGains:
@@ -97,7 +99,10 @@ class ComOffsetController:
             self.offset *= 0.9
             self.previous = None
             return self.offset.copy()
-        error_world = np.asarray(cop, dtype=float) - np.asarray(reference, dtype=float)
+        # Beyond a couple of centimetres the error says the plan changed under the robot (a replanned
+        # walk), not how the CoP oscillates: it is clipped, so the offset does not jump at a replan.
+        error_world = np.clip(np.asarray(cop, dtype=float) - np.asarray(reference, dtype=float), -MAX_ERROR,
+                              MAX_ERROR)
         c, s = math.cos(support_yaw), math.sin(support_yaw)
         error = self.filter.update(np.array([c * error_world[0] + s * error_world[1],
                                              -s * error_world[0] + c * error_world[1]]), time)

@@ -43,6 +43,9 @@ from hoap3_walk.model.kinematics import RobotModel
 from hoap3_walk.resources import urdf_path
 from hoap3_walk.sim.robot import stance_angles
 
+OFFSET_RATE = 0.15  # m/s: how fast the applied CoM offset may change
+TILT_RATE = 0.02  # rad/s: how fast the leg-base tilt amplitude may change
+
 
 def rigid_inverse(transform: np.ndarray) -> np.ndarray:
     """Inverse of a rigid 4x4 transform (transpose the rotation), cheaper than a general inverse."""
@@ -142,6 +145,8 @@ class GaitGenerator:
         self.params, _ = clip_to_ranges(params or GaitParameters())
         self.com_offset = np.zeros(2)  # m, in the support foot's frame (balance control)
         self.tilt_amplitude = 0.0  # rad, leg-base tilt (balance control)
+        self.applied_offset = np.zeros(2)  # the offset in use, following com_offset at OFFSET_RATE
+        self.applied_tilt = 0.0
 
         self.footsteps: deque[Footstep] = deque()
         self.pending_clips: list[Clip] = []
@@ -302,10 +307,16 @@ class GaitGenerator:
         return np.array([centre.x, centre.y])
 
     def _offset_in_world(self, feet: dict[str, Pose2D], support: str | None) -> np.ndarray:
-        """The balance CoM offset (support-foot frame) turned into the world; between the feet in double support."""
+        """The balance CoM offset (support-foot frame) turned into the world; between the feet in double support.
+
+        The offset applied follows `com_offset` at a limited rate: a CoM target that jumps (balance
+        feedback switched on or off, a late message dropped) jerks a position-controlled robot off its feet.
+        """
+        step = OFFSET_RATE * self.config.frame_interval
+        self.applied_offset = self.applied_offset + np.clip(self.com_offset - self.applied_offset, -step, step)
         yaw = feet[support].yaw if support is not None else mean_yaw(feet["l"].yaw, feet["r"].yaw)
         c, s = math.cos(yaw), math.sin(yaw)
-        x, y = self.com_offset
+        x, y = self.applied_offset
         return np.array([c * x - s * y, s * x + c * y])
 
     def _middle(self, feet: dict[str, Pose2D]) -> np.ndarray:
@@ -506,7 +517,9 @@ class GaitGenerator:
         if current.phase is Phase.SWING:
             swing_side = current.step.side
             feet, swing_height = self._swing_feet(swing_side, self.feet[swing_side], current.step.pose, progress)
-            tilt = self.tilt_amplitude * tilt_curve(progress)
+            step = TILT_RATE * self.config.frame_interval
+            self.applied_tilt += float(np.clip(self.tilt_amplitude - self.applied_tilt, -step, step))
+            tilt = self.applied_tilt * tilt_curve(progress)
             self.tilt_end = (support, tilt)
         elif self.tilt_end is not None and current.phase in (Phase.TRANSFER, Phase.RETURN):
             # The tilt curve ends at 0.83 of its peak; it fades out over the transfer instead of jumping.

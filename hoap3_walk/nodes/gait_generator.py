@@ -58,6 +58,9 @@ class GaitGeneratorNode(Node):
                                read_only=True)
         self.lead = declare(self, "lead_time", 0.03, "how far ahead of the simulated clock postures are sent (s): "
                             "the interpolator's queue absorbs scheduling hiccups", 0.0, 1.0)
+        self.max_feedback_age = declare(self, "max_feedback_age", 0.06, "balance offsets older than this (s of sim "
+                                        "time, counted to when the posture is reached) are not applied", 0.0, 1.0)
+        self.stale_feedback = 0
         self.cmd_timeout = declare(self, "cmd_timeout", 0.5, "seconds without cmd_vel before the robot stops",
                                    0.05, 10.0)
         defaults = GaitParameters()
@@ -166,6 +169,12 @@ class GaitGeneratorNode(Node):
             self.get_logger().warn(f"balance/com_offset refused: {offset} is not finite or beyond the foot",
                                    throttle_duration_sec=1.0)
             return
+        # Feedback that is old by the time the posture it shapes is reached destabilises the robot (a
+        # 50 ms loop delay already does at 0.1 m/s): late offsets are dropped, and the gait goes open loop.
+        age = self.now() + self.lead - (msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        if age > self.max_feedback_age:
+            self.stale_feedback += 1
+            return
         self.generator.com_offset = offset
         self.last_balance_time = self.now()
 
@@ -175,7 +184,6 @@ class GaitGeneratorNode(Node):
             self.get_logger().warn(f"balance/tilt refused: {msg.data} rad", throttle_duration_sec=1.0)
             return
         self.generator.tilt_amplitude = msg.data
-        self.last_balance_time = self.now()
 
     def on_joint_states(self, msg: JointState) -> None:
         """Remember the measured joints: the start posture, and what is held after a fall."""
@@ -277,7 +285,9 @@ class GaitGeneratorNode(Node):
         """Phase, support, parameters, and every clip and adjustment (never silent)."""
         p = self.generator.params
         values = {"phase": posture.phase.value, "support": posture.support, "steps": str(self.generator.steps_taken),
-                  "balance": "closed loop" if balance_live else "open loop (no balance_controller)",
+                  "balance": "closed loop" if balance_live else (
+                      "open loop (no balance_controller)" if not self.stale_feedback
+                      else f"open loop (balance_controller late: {self.stale_feedback} offsets dropped)"),
                   "com_iterations": str(posture.com_iterations),
                   "com_target": f"{posture.com_target[0]:.4f} {posture.com_target[1]:.4f}",
                   "com": f"{posture.com[0]:.4f} {posture.com[1]:.4f} {posture.com[2]:.4f}",
