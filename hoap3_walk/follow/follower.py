@@ -162,7 +162,7 @@ class PathFollower:
         if self.state is not FollowState.WALKING:
             return Command()
         feet = {support: support_actual, landed.side: landed_actual or self.to_map(landed.pose)}
-        command = self._replan(feet, other(landed.side))
+        command = self._replan(feet, other(landed.side), measured=landed_actual is not None)
         if self.state is FollowState.WALKING:
             if self.best_remaining is None or self.remaining_steps < self.best_remaining:
                 self.best_remaining, self.since_best = self.remaining_steps, 0
@@ -205,10 +205,11 @@ class PathFollower:
             predicted[step.side] = self.to_map(step.pose)
         return predicted
 
-    def _replan(self, feet: dict[str, Pose2D], swing: str | None = None) -> Command:
-        """Plan from the measured feet after the steps in flight; queue the first ones.
+    def _replan(self, feet: dict[str, Pose2D], swing: str | None = None, measured: bool = True) -> Command:
+        """Plan from the feet after the steps in flight; queue the first ones.
 
         `swing` is the foot the generator moves next when nothing is in flight (None: standing, free choice).
+        `measured` says both feet are measured on the floor (not one predicted from a landing report).
         """
         predicted = self._predicted(feet)
         if self.in_flight:
@@ -221,7 +222,8 @@ class PathFollower:
             return Command(stop=True)
         self.remaining_steps = len(self.in_flight) + len(plan.steps)
         if not plan.steps and not self.in_flight:
-            if at_goal(self.track, self.goal_heading, feet, self.config, self.progress):
+            # Reached is only said of measured feet: a foot reported landed may still be in the air.
+            if measured and at_goal(self.track, self.goal_heading, feet, self.config, self.progress):
                 self._end(FollowState.REACHED, "reached the goal")
             return Command()
         room = max(0, self.lookahead - len(self.in_flight))

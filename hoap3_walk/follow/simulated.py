@@ -39,16 +39,11 @@ class PathWalk:
 
 
 class SimulatedFollow:
-    """Drives a `ClosedLoop` with a `PathFollower`.
-
-    Footsteps asked while the generator is returning to double support are held until it stands
-    (steps queued during that phase are not taken by the generator).
-    """
+    """Drives a `ClosedLoop` with a `PathFollower`."""
 
     def __init__(self, loop: ClosedLoop, follower: PathFollower) -> None:
         self.loop = loop
         self.follower = follower
-        self.held: list[Footstep] = []
         self.track: PathTrack | None = None
         self.walk = PathWalk()
         loop.on_posture = self._on_posture
@@ -64,11 +59,12 @@ class SimulatedFollow:
 
     def set_path(self, points: object, goal_heading: float | None) -> Command:
         """Give the follower a new path (or an empty one), as the node does when `plan` arrives."""
-        swing = None
-        if self.generator.walking and self.generator.phase is not Phase.RETURN:
-            support = self.generator.support
-            swing = self.generator.swing.side if self.generator.phase is Phase.SWING else (
-                other(support) if support in ("l", "r") else None)
+        swing = None  # the foot the generator moves next, if it is walking
+        current = self.generator.plan[0]
+        if current.phase is Phase.SWING:
+            swing = current.support  # after this swing, the support foot steps
+        elif current.phase in (Phase.START, Phase.TRANSFER) and current.towards in ("l", "r"):
+            swing = other(current.towards)
         command = self.follower.set_path(points, goal_heading, self.measured_feet(), swing)
         if command.refused is None and len(points):
             self.track = PathTrack(points)
@@ -77,13 +73,9 @@ class SimulatedFollow:
 
     def _apply(self, command: Command) -> None:
         if command.stop:
-            self.held.clear()
             self.generator.request_stop()
         if command.steps:
-            if self.generator.phase is Phase.RETURN:
-                self.held.extend(command.steps)
-            else:
-                self.generator.add_footsteps(command.steps)
+            self.generator.add_footsteps(command.steps)
 
     def _on_posture(self, posture: Posture) -> None:
         walk = self.walk
@@ -96,12 +88,9 @@ class SimulatedFollow:
             support = other(posture.landed.side)
             walk.footprints.append(Footstep(posture.landed.side, feet[posture.landed.side]))
             self._apply(self.follower.on_landed(posture.landed, feet[support]))
-        if posture.phase is Phase.STANDING:
-            if self.held:
-                steps, self.held = self.held, []
-                self.generator.add_footsteps(steps)
-            elif self.follower.state is FollowState.WALKING and not self.generator.footsteps:
-                self._apply(self.follower.on_standing(feet))
+        if posture.phase is Phase.STANDING and self.follower.state is FollowState.WALKING \
+                and not self.generator.footsteps:
+            self._apply(self.follower.on_standing(feet))
 
     def run(self, seconds: float) -> PathWalk:
         """Walk until the follower reaches the goal or fails, the robot falls, or `seconds` of sim time pass."""
