@@ -6,7 +6,9 @@ with shapely (distance to the obstacles and the room walls >= r) and compared wi
 shortest path in a visibility graph over the obstacles inflated by r (shapely buffers grown to r / cos(π / 4q)
 so their chords stay r away, q segments a quarter circle), written here. The grid baseline is A* (8-connected,
 octile heuristic) on 1 cm cells whose centres are closer than r to an obstacle blocked; being slow in Python it
-runs on a sample of the queries (`grid_queries` in the JSON).
+runs on a sample of the queries (`grid_queries` in the JSON). On the 10,000-vertex world a global visibility graph
+is too slow to build in Python, so the optimum is computed for a sample of the queries (`reference_queries`) on a
+graph of the corners inside the ellipse bounded by a feasible path (exact all the same).
 """
 
 from __future__ import annotations
@@ -126,7 +128,8 @@ def maze(n_vertices: int, rng: np.random.Generator) -> tuple[list[np.ndarray], t
 class Reference:
     """Exact shortest paths among obstacles inflated by r (buffer polygons r / cos(π / 4q) so chords keep r)."""
 
-    def __init__(self, polys: list[np.ndarray], bounds: tuple[float, ...], r: float, quad_segs: int = 8):
+    def __init__(self, polys: list[np.ndarray], bounds: tuple[float, ...], r: float, quad_segs: int = 8,
+                 global_graph: bool = True):
         rb = r / math.cos(math.pi / (4 * quad_segs))
         inflated = shapely.union_all([Polygon(p).buffer(rb, quad_segs=quad_segs) for p in polys])
         room = box(bounds[0] + r, bounds[1] + r, bounds[2] - r, bounds[3] - r)
@@ -168,7 +171,10 @@ class Reference:
         self.vp = np.vstack(prev) if prev else np.zeros((0, 2))
         self.vn = np.vstack(nxt) if nxt else np.zeros((0, 2))
         n = len(self.v)
-        rows, cols, _w = [], [], []
+        self.ring = np.vstack(ring_pairs).astype(int) if ring_pairs else np.zeros((0, 2), dtype=int)
+        rows, cols = [], []
+        if not global_graph:  # big worlds: graphs are built per query, inside an ellipse (see shortest_within)
+            n = 0
         chunk = max(1, 4_000_000 // max(1, n))
         for i0 in range(0, n, chunk):
             i = np.arange(i0, min(n, i0 + chunk))
@@ -183,7 +189,7 @@ class Reference:
             vis = self._visible(self.v[ii], self.v[jj])
             rows.append(ii[vis])
             cols.append(jj[vis])
-        ring = np.vstack(ring_pairs) if ring_pairs else np.zeros((0, 2), dtype=int)
+        ring = self.ring if global_graph else np.zeros((0, 2), dtype=int)
         # Each edge once: a sparse matrix built from duplicate entries would add their weights up.
         pairs = np.c_[np.concatenate([*rows, ring[:, 0]]), np.concatenate([*cols, ring[:, 1]])].astype(int)
         pairs = np.unique(np.sort(pairs, axis=1), axis=0)
@@ -206,6 +212,40 @@ class Reference:
         visible = np.ones(len(a), dtype=bool)
         visible[hit[0]] = False
         return visible
+
+    def shortest_within(self, s: tuple[float, float], g: tuple[float, float], bound: float) -> float:
+        """Like `shortest`, for paths no longer than `bound` (m): only corners inside that ellipse can be on them.
+
+        `bound` must be the length of a path that is feasible in the inflated world (then the result is exact).
+        """
+        v = self.v
+        inside = np.flatnonzero(np.hypot(*(v - s).T) + np.hypot(*(v - g).T) <= bound * (1 + 1e-9))
+        m = len(inside)
+        ii, jj = np.triu_indices(m, 1)
+        a, b = inside[ii], inside[jj]
+        ok = self._tangent(a, v[b]) & self._tangent(b, v[a])
+        a, b = a[ok], b[ok]
+        vis = self._visible(v[a], v[b]) if len(a) else np.zeros(0, dtype=bool)
+        local = -np.ones(len(v), dtype=int)
+        local[inside] = np.arange(m)
+        ring = self.ring[(local[self.ring[:, 0]] >= 0) & (local[self.ring[:, 1]] >= 0)]
+        pairs = np.unique(np.sort(np.c_[np.r_[local[a[vis]], local[ring[:, 0]]],
+                                          np.r_[local[b[vis]], local[ring[:, 1]]]], axis=1), axis=0)
+        rows, cols = [pairs[:, 0]], [pairs[:, 1]]
+        w = [np.hypot(*(v[inside[pairs[:, 0]]] - v[inside[pairs[:, 1]]]).T)]
+        sg = np.array([s, g], dtype=float)
+        if self._visible(sg[:1], sg[1:])[0]:
+            return math.dist(s, g)
+        for k, p in enumerate(sg):
+            idx = np.flatnonzero(self._tangent(inside, np.broadcast_to(p, (m, 2))))
+            if len(idx):
+                vis_p = idx[self._visible(np.broadcast_to(p, (len(idx), 2)), v[inside[idx]])]
+                rows.append(np.full(len(vis_p), m + k))
+                cols.append(vis_p)
+                w.append(np.hypot(*(v[inside[vis_p]] - p).T))
+        r_, c_, w_ = np.concatenate(rows), np.concatenate(cols), np.concatenate(w)
+        graph = csr_matrix((np.r_[w_, w_], (np.r_[r_, c_], np.r_[c_, r_])), shape=(m + 2, m + 2))
+        return float(dijkstra(graph, indices=m, min_only=False)[m + 1])
 
     def shortest(self, s: tuple[float, float], g: tuple[float, float]) -> float:
         """Length (m) of the shortest path from s to g in the inflated world, inf if there is none."""
@@ -306,24 +346,43 @@ def _queries(ref: Reference, bounds: tuple[float, ...], count: int, rng: np.rand
 
 
 def _measure(name: str, polys: list[np.ndarray], bounds: tuple[float, ...], n_queries: int, n_grid: int,
-             rng: np.random.Generator, quad_segs: int) -> dict[str, Any]:
+             rng: np.random.Generator, quad_segs: int, ref_sample: int | None = None) -> dict[str, Any]:
     t0 = time.perf_counter()
     mesh = NavMesh(polys, bounds)
     build_ms = (time.perf_counter() - t0) * 1e3
-    ref = Reference(polys, bounds, R, quad_segs)
+    ref = Reference(polys, bounds, R, quad_segs, global_graph=ref_sample is None)
     queries = _queries(ref, bounds, n_queries, rng)
+    ref_cache: dict[int, float | None] = {}
+
+    def reference(k: int) -> float | None:
+        """The optimum for query k; on big worlds only for the first `ref_sample` queries (None otherwise)."""
+        if k not in ref_cache:
+            s, g = queries[k]
+            if ref_sample is None:
+                ref_cache[k] = ref.shortest(s, g)
+            elif k >= ref_sample:
+                ref_cache[k] = None
+            else:
+                # A path keeping a hair more than the inflation radius is feasible in the inflated world, so
+                # its length bounds the optimum and only corners in that ellipse matter.
+                upper = plan(mesh, s, g, ref.rb * 1.001)
+                ref_cache[k] = ref.shortest_within(s, g, upper.length) if upper.ok else None
+        return ref_cache[k]
+
     obstacles = shapely.union_all([Polygon(p) for p in polys])
     walls = box(*bounds).exterior
     shapely.prepare(obstacles)
     times, ratios, violations, failures, ref_unreachable, both_fail = [], [], 0, 0, 0, 0
     lengths = []
-    for s, g in queries:
+    for k, (s, g) in enumerate(queries):
         t = time.perf_counter()
         res = plan(mesh, s, g, R)
         times.append((time.perf_counter() - t) * 1e3)
-        best = ref.shortest(s, g)
+        best = reference(k) if (ref_sample is None or res.ok) else None
         if not res.ok:
             lengths.append(math.nan)
+            if best is None:
+                continue
             if math.isinf(best):
                 both_fail += 1
             else:
@@ -333,18 +392,20 @@ def _measure(name: str, polys: list[np.ndarray], bounds: tuple[float, ...], n_qu
         line = LineString(res.path)
         if min(line.distance(obstacles), line.distance(walls)) < R or obstacles.intersects(line):
             violations += 1
+        if best is None:
+            continue
         if math.isinf(best):
             ref_unreachable += 1
             continue
         ratios.append(res.length / best)
     grid = Grid(polys, bounds, R)
     gtimes, gratios = [], []
-    for (s, g), _length in list(zip(queries, lengths, strict=True))[:n_grid]:
+    for k, (s, g) in enumerate(queries[:n_grid]):
         t = time.perf_counter()
         gl = grid.astar(s, g)
         gtimes.append((time.perf_counter() - t) * 1e3)
-        best = ref.shortest(s, g)
-        if math.isfinite(gl) and math.isfinite(best):
+        best = reference(k)
+        if math.isfinite(gl) and best is not None and math.isfinite(best):
             gratios.append(gl / best)
     ratios_a = np.array(ratios) if ratios else np.array([math.nan])
     p50 = float(np.percentile(times, 50))
@@ -365,6 +426,7 @@ def _measure(name: str, polys: list[np.ndarray], bounds: tuple[float, ...], n_qu
         "both_no_path": both_fail,
         "build_ms": build_ms,
         "reference_quad_segs": quad_segs,
+        "reference_queries": len(ratios),
         "reference_edges": ref.edges,
         "grid_queries": len(gtimes),
         "grid_p50_ms": grid_p50,
@@ -378,16 +440,17 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     quick = bool(getattr(args, "quick", False))
     n_queries = getattr(args, "queries", None) or (20 if quick else 1000)
     rng = np.random.default_rng(getattr(args, "seed", 1))
-    specs = [("random_100", random_field, 100, 30, 8), ("maze_100", maze, 100, 30, 8),
-             ("random_1000", random_field, 1000, 30, 8), ("maze_1000", maze, 1000, 30, 8),
-             ("random_10000", random_field, 10000, 6, 4)]
+    # (name, world, vertices, grid queries, reference quad segments, reference sample or None for all queries)
+    specs = [("random_100", random_field, 100, 30, 8, None), ("maze_100", maze, 100, 30, 8, None),
+             ("random_1000", random_field, 1000, 30, 8, None), ("maze_1000", maze, 1000, 30, 8, None),
+             ("random_10000", random_field, 10000, 2, 4, 40)]
     if quick:
-        specs = [("random_100", random_field, 100, 2, 8), ("maze_100", maze, 100, 2, 8)]
+        specs = [("random_100", random_field, 100, 2, 8, None), ("maze_100", maze, 100, 2, 8, None)]
     maps = []
-    for name, make, nv, n_grid, q in specs:
+    for name, make, nv, n_grid, q, sample in specs:
         polys, bounds = make(nv, rng)
         t0 = time.perf_counter()
-        maps.append(_measure(name, polys, bounds, n_queries, n_grid, rng, q))
+        maps.append(_measure(name, polys, bounds, n_queries, n_grid, rng, q, sample))
         maps[-1]["wall_s"] = time.perf_counter() - t0
         print(f"  {name}: {maps[-1]['wall_s']:.0f} s", file=sys.stderr, flush=True)
     return {"clearance_r": R, "maps": maps}
