@@ -2,6 +2,7 @@ import argparse
 import json
 
 import numpy as np
+import pytest
 
 from hoap3_walk import cli
 from hoap3_walk.bench import planner as bench
@@ -58,3 +59,20 @@ def test_bench_quick_mode_has_the_keys(tmp_path):
         assert m["queries"] == 20
         assert m["clearance_violations"] == 0
         assert m["length_ratio_p50"] <= 1.02
+
+
+def test_ellipse_reference_equals_the_global_graph():
+    rng = np.random.default_rng(5)
+    polys, bounds = bench.random_field(150, rng)
+    full = bench.Reference(polys, bounds, 0.15, 8)
+    local = bench.Reference(polys, bounds, 0.15, 8, global_graph=False)
+    from hoap3_walk.planning.navmesh import NavMesh
+    from hoap3_walk.planning.planner import plan
+    mesh = NavMesh(polys, bounds)
+    checked = 0
+    for s, g in bench._queries(full, bounds, 15, rng):
+        upper = plan(mesh, s, g, full.rb * 1.001)
+        if upper.ok:
+            assert local.shortest_within(s, g, upper.length) == pytest.approx(full.shortest(s, g), rel=1e-9)
+            checked += 1
+    assert checked >= 5
