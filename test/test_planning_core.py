@@ -148,8 +148,14 @@ def test_random_worlds_keep_clearance_or_say_why(world):
     else:
         assert isinstance(res.reason, Failure) and res.reason is not Failure.NONE
         assert res.message
-        free = box(r, r, 4 - r, 3 - r).difference(shapely.union_all([Polygon(p).buffer(r) for p in polys]))
+        def room_to(p):  # distance from p to obstacles and walls, 0 inside an obstacle (shapely)
+            pt = shapely.Point(p)
+            return min([box(*ROOM).exterior.distance(pt)] + [Polygon(q).distance(pt) for q in polys])
+
+        # Refusing an end point is right only if it really is within r (+ the planner's 1 µm margin).
         if res.reason in (Failure.START_TOO_CLOSE, Failure.START_IN_OBSTACLE):
-            assert not free.buffer(1e-6).contains(shapely.Point(s))
+            assert room_to(s) < r + 1e-5
         if res.reason in (Failure.GOAL_TOO_CLOSE, Failure.GOAL_IN_OBSTACLE):
-            assert not free.buffer(1e-6).contains(shapely.Point(g))
+            assert room_to(g) < r + 1e-5
+        if res.reason in (Failure.START_IN_OBSTACLE,):
+            assert any(Polygon(q).buffer(1e-9).contains(shapely.Point(s)) for q in polys)
