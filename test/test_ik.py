@@ -176,7 +176,10 @@ def test_fk_ik_fk_round_trip(sample):
         np.testing.assert_allclose(q, q_true, rtol=0, atol=1e-9)
     batch = solve_legs(side, target[None])
     assert batch.ok[0] and batch.kind[0] == 0
-    np.testing.assert_allclose(batch.q[0], q, rtol=0, atol=1e-9)  # math vs numpy trig, amplified near the straight knee
+    if well_conditioned(side, q_true):
+        np.testing.assert_allclose(batch.q[0], q, rtol=0, atol=1e-9)
+    else:  # near the straight knee math and numpy trig may pick different knees that both reach the target
+        check_solution(side, target, batch.result(0))
 
 
 def test_many_random_configurations_round_trip_in_batch():
