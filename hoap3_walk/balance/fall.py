@@ -43,7 +43,9 @@ class FallDetector:
         if accel.shape != (3,) or gyro.shape != (3,) or not (np.all(np.isfinite(accel)) and np.all(np.isfinite(gyro))):
             return self.fallen
         norm = float(np.linalg.norm(accel))
-        if self.up is None or self.last_time is None or time <= self.last_time:
+        if self.last_time is not None and time == self.last_time:
+            return self.fallen  # a second sample at the same time: nothing to integrate, and no new up
+        if self.up is None or self.last_time is None or time < self.last_time:
             if norm > 1e-6:
                 self.up = accel / norm
             self.last_time = time

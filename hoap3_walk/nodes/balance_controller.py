@@ -50,6 +50,8 @@ class BalanceController(Node):
         declare(self, "cop_cutoff", defaults.cop_cutoff, "low-pass cut-off on the CoP error (Hz)", 0.1, 200.0)
         declare(self, "enable_offset", defaults.enable_offset, "CoM offset correction on")
         declare(self, "enable_tilt", defaults.enable_tilt, "leg-base tilt correction on")
+        self.reference_delay = declare(self, "reference_delay", 0.08, "how long after its stamp a posture's ZMP "
+                                       "reference is executed (s): the interpolator's queue and lead", 0.0, 0.5)
         self.gains = self.read_gains({})
         self.controller = ComOffsetController(self.gains)
         self.add_on_set_parameters_callback(self.on_parameters)
@@ -131,7 +133,8 @@ class BalanceController(Node):
         time = now.nanoseconds * 1e-9
         poses = self.model.link_poses(self.joints, self.base)
         cop = robot_cop(forces, poses)
-        found = self.reference_at(time)
+        # The CoP answers the posture that is being executed, which left the generator reference_delay ago.
+        found = self.reference_at(time - self.get_parameter("reference_delay").value)
         reference, yaw = found if found is not None else (None, 0.0)
         offset = self.controller.update(time, cop, reference, yaw)
         stamp = now.to_msg()

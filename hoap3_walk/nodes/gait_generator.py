@@ -38,7 +38,7 @@ from hoap3_walk.gait.generator import GaitGenerator, GeneratorConfig, Phase, Pos
 from hoap3_walk.gait.parameters import RANGES, GaitParameters
 from hoap3_walk.gait.planar import Pose2D
 from hoap3_walk.model.joints import JOINT_NAMES, joint_table
-from hoap3_walk.nodes.convert import matrix_from_pose, pose_from_matrix
+from hoap3_walk.nodes.convert import matrix_from_pose, pose_from_matrix, seconds
 from hoap3_walk.nodes.params import declare, refuse_non_finite
 from hoap3_walk.resources import urdf_path
 
@@ -61,6 +61,7 @@ class GaitGeneratorNode(Node):
         self.max_feedback_age = declare(self, "max_feedback_age", 0.06, "balance offsets older than this (s of sim "
                                         "time, counted to when the posture is reached) are not applied", 0.0, 1.0)
         self.stale_feedback = 0
+        self.held: np.ndarray | None = None  # the posture held after a fall
         self.cmd_timeout = declare(self, "cmd_timeout", 0.5, "seconds without cmd_vel before the robot stops",
                                    0.05, 10.0)
         defaults = GaitParameters()
@@ -177,6 +178,7 @@ class GaitGeneratorNode(Node):
             return
         self.generator.com_offset = offset
         self.last_balance_time = self.now()
+        self.stale_feedback = 0
 
     def on_tilt(self, msg: Float64) -> None:
         """The balance controller's leg-base tilt amplitude (rad)."""
@@ -192,13 +194,19 @@ class GaitGeneratorNode(Node):
 
     def on_robot_pose(self, msg: PoseStamped) -> None:
         """Remember the base pose; its height feeds the fall detector."""
-        self.base = matrix_from_pose(msg.pose)
+        base = matrix_from_pose(msg.pose)
+        if self.falls.fallen and self.base is not None and np.linalg.norm(base[:3, 3] - self.base[:3, 3]) > 0.05:
+            # a jump no body makes in 10 ms: robot_sim's reset. Hold the posture it stands in now, and let
+            # the tilt filter start again from the accelerometer (the gyro did not see the jump).
+            self.held = None
+            self.falls.up, self.falls.last_time = None, None
+        self.base = base
         self.falls.update_height(self.now(), float(self.base[2, 3]))
 
     def on_imu(self, msg: Imu) -> None:
         """The IMU feeds the fall detector."""
         a, w = msg.linear_acceleration, msg.angular_velocity
-        self.falls.update_imu(self.now(), np.array([a.x, a.y, a.z]), np.array([w.x, w.y, w.z]))
+        self.falls.update_imu(seconds(msg.header.stamp), np.array([a.x, a.y, a.z]), np.array([w.x, w.y, w.z]))
 
     # --- the frame loop -----------------------------------------------------------------------------
 
@@ -224,6 +232,7 @@ class GaitGeneratorNode(Node):
             self.hold_measured()
             self.publish_fallen()
             return
+        self.held = None
         if not self.ready:
             if self.joints is None or self.base is None:
                 return
@@ -257,8 +266,9 @@ class GaitGeneratorNode(Node):
             return
         msg = JointTrajectory(joint_names=list(JOINT_NAMES))
         msg.header.stamp = self.get_clock().now().to_msg()
-        measured = np.clip([self.joints[n] for n in JOINT_NAMES], self.lower, self.upper)  # encoders overshoot
-        msg.points = [JointTrajectoryPoint(positions=measured.tolist(),
+        if self.held is None:  # fixed from the fall on: re-measuring it every frame lets it sag
+            self.held = np.clip([self.joints[n] for n in JOINT_NAMES], self.lower, self.upper)  # encoders overshoot
+        msg.points = [JointTrajectoryPoint(positions=self.held.tolist(),
                                            time_from_start=Duration(seconds=self.generator.config.frame_interval
                                                                     ).to_msg())]
         self.targets_pub.publish(msg)
