@@ -367,9 +367,18 @@ def test_a_robot_that_does_not_move_is_stuck_and_a_fall_ends_the_walk():
             break
     assert follower.state is FollowState.FAILED and "stuck" in follower.reason
     follower = PathFollower()
-    follower.set_path(L_PATH, None, standing())
+    robot = SlippyRobot(standing(), frame_offset=Pose2D(0.02, 0.0, 0.1))
+    robot.apply(follower.set_path(L_PATH, None, standing()))
+    drive(follower, robot, limit=6)
+    assert follower.to_generator != Pose2D()
     assert follower.on_fallen().stop
     assert follower.state is FollowState.FAILED and "fell" in follower.reason
+    # stood up again, the generator restarts from the measured robot: the follower forgets its old frame
+    follower.generator_restarted()
+    assert follower.to_generator == Pose2D() and not follower.believed and not follower.in_flight
+    robot = SlippyRobot(standing(0.3, 0.0))
+    robot.apply(follower.set_path([(0.3, 0.0), (0.6, 0.0)], None, standing(0.3, 0.0)))
+    assert drive(follower, robot).state is FollowState.REACHED
 
 
 def test_status_reports_progress_cross_track_and_heading_error():

@@ -56,29 +56,56 @@ class Watcher:
             return self.gait.get("phase")
 
 
+class Graph:
+    """robot_sim, interpolator, gait_generator and path_follower as processes; started again after a fall."""
+
+    def __init__(self, node, watcher, publisher):
+        self.node, self.watcher, self.publisher = node, watcher, publisher
+        self.processes = []
+
+    def start(self):
+        import conftest
+
+        self.processes = [conftest.NodeProcess("robot_sim", "world_file:=none"),
+                          conftest.NodeProcess("interpolator", SIM_TIME),
+                          # no balance_controller here: postures 0.1 s ahead ride out a busy machine's hiccups
+                          conftest.NodeProcess("gait_generator", SIM_TIME, "lead_time:=0.1"),
+                          conftest.NodeProcess("path_follower", SIM_TIME)]
+        watcher = self.watcher
+        ready = wait_until(lambda: watcher.phase() == "standing" and watcher.status().get("state") == "idle"
+                           and watcher.pose is not None and self.publisher.get_subscription_count() > 0, 90)
+        assert ready, "\n".join(p.output[-2000:] for p in self.processes)
+
+    def stop(self):
+        for process in self.processes:
+            process.stop()
+        with self.watcher.lock:
+            self.watcher.statuses, self.watcher.gait, self.watcher.pose = [], {}, None
+            self.watcher.lowest = math.inf
+
+    def stand_up(self):
+        """A robot that fell in an earlier test gets a fresh graph, so tests do not depend on each other
+        (gait_generator holds the fallen posture, so robot_sim's reset alone does not stand it up)."""
+        if self.watcher.phase() == "fallen" or self.watcher.lowest < 0.15:
+            self.stop()
+            self.start()
+
+
 @pytest.fixture(scope="module")
 def graph(ros):
-    import conftest
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
-    processes = [conftest.NodeProcess("robot_sim", "world_file:=none"),
-                 conftest.NodeProcess("interpolator", SIM_TIME),
-                 # no balance_controller here: postures 0.1 s ahead ride out scheduling hiccups on a busy machine
-                 conftest.NodeProcess("gait_generator", SIM_TIME, "lead_time:=0.1"),
-                 conftest.NodeProcess("path_follower", SIM_TIME)]
     node = Node("path_follower_test", parameter_overrides=[Parameter("use_sim_time", value=True)])
     ros.add_node(node)
     watcher = Watcher(node)
     publisher = node.create_publisher(Path, "plan", 10)
-    ready = wait_until(lambda: watcher.phase() == "standing" and watcher.status().get("state") == "idle"
-                       and watcher.pose is not None and publisher.get_subscription_count() > 0, 90)
-    assert ready, "\n".join(p.output[-2000:] for p in processes)
-    yield processes, node, watcher, publisher
+    running = Graph(node, watcher, publisher)
+    running.start()
+    yield running
+    running.stop()
     ros.remove_node(node)
     node.destroy_node()
-    for process in processes:
-        process.stop()
 
 
 def plan_message(node, points, heading=None, frame="map"):
@@ -110,7 +137,7 @@ def wait_state(watcher, state, timeout):
 
 
 def test_bad_plans_are_refused_with_a_reason(graph):
-    processes, node, watcher, publisher = graph
+    processes, node, watcher, publisher = graph.processes, graph.node, graph.watcher, graph.publisher
     points, _ = ahead(watcher, (0.0, 0.0), (0.3, 0.0))
     publisher.publish(plan_message(node, points, frame="odom"))
     publisher.publish(plan_message(node, points[:1]))
@@ -135,19 +162,22 @@ def set_parameter(node, name, value):
 @pytest.mark.parametrize("name, value", [("max_step_length", 0.2), ("max_turn", 1.0), ("lookahead_steps", 0),
                                          ("goal_tolerance", math.nan), ("stuck_steps", 1000)])
 def test_parameters_out_of_range_are_refused(graph, name, value):
-    _, node, _, _ = graph
+    node = graph.node
     result = set_parameter(node, name, value)
     assert not result.successful and result.reason
 
 
 def test_parameters_in_range_are_taken(graph):
-    _, node, _, _ = graph
-    assert set_parameter(node, "max_step_length", 0.04).successful  # as test_walk_graph walks: 4 cm steps
+    node = graph.node
+    assert set_parameter(node, "max_step_length", 0.04).successful
     assert set_parameter(node, "lookahead_steps", 3).successful
+    assert set_parameter(node, "max_step_length", 0.05).successful  # back to the defaults for the walks
+    assert set_parameter(node, "lookahead_steps", 2).successful
 
 
 def test_walks_a_short_plan_with_a_turn_and_reports_reached(graph):
-    processes, node, watcher, publisher = graph
+    graph.stand_up()
+    processes, node, watcher, publisher = graph.processes, graph.node, graph.watcher, graph.publisher
     points, yaw = ahead(watcher, (0.0, 0.0), (0.2, 0.0), (0.3, 0.1))
     publisher.publish(plan_message(node, points, yaw + math.pi / 4))
     assert wait_state(watcher, "walking", 20), watcher.status()
@@ -163,7 +193,8 @@ def test_walks_a_short_plan_with_a_turn_and_reports_reached(graph):
 
 
 def test_a_plan_replaced_mid_walk_and_an_empty_plan_that_stops(graph):
-    processes, node, watcher, publisher = graph
+    graph.stand_up()
+    processes, node, watcher, publisher = graph.processes, graph.node, graph.watcher, graph.publisher
     points, yaw = ahead(watcher, (0.0, 0.0), (1.0, 0.0))
     publisher.publish(plan_message(node, points, yaw))
     start = watcher.steps()

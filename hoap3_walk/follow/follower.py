@@ -190,6 +190,12 @@ class PathFollower:
             return Command(stop=True)
         return command
 
+    def generator_restarted(self) -> None:
+        """The generator started again from the measured robot (after a fall): its frame is `map` again."""
+        self.to_generator = Pose2D()
+        self.believed.clear()
+        self.in_flight.clear()
+
     def on_fallen(self) -> Command:
         """The robot fell: the walk is over."""
         if self.state is FollowState.WALKING:

@@ -231,10 +231,13 @@ class PathFollowerNode(Node):
         values = {kv.key: kv.value for kv in msg.status[0].values}
         phase = values.get("phase", "")
         self.phase = phase
-        if phase == "fallen" and self.follower.state is FollowState.WALKING:
-            self.get_logger().error(f"gait_generator says the robot fell ({values.get('reason', '')})")
-            self.execute(self.follower.on_fallen())
-            self.publish_status()
+        if phase == "fallen":
+            # gait_generator starts again from the measured robot once it is stood up: forget its old frame
+            self.follower.generator_restarted()
+            if self.follower.state is FollowState.WALKING:
+                self.get_logger().error(f"gait_generator says the robot fell ({values.get('reason', '')})")
+                self.execute(self.follower.on_fallen())
+                self.publish_status()
             return
         self.planned = footstep_of(values.get("planned", "")) if phase == "swing" else None
         now = self.now()
