@@ -237,6 +237,36 @@ def test_empty_queue_holds_the_last_posture_and_a_later_posture_moves_on_from_it
     assert np.allclose(interpolator.current_counts, angles_to_encoder(arm))
 
 
+@settings(max_examples=30, deadline=None)
+@given(postures, st.lists(st.tuples(postures, st.integers(1, 40)), min_size=1, max_size=4),
+       st.lists(st.integers(1, 30), min_size=1, max_size=8))
+def test_without_hold_an_empty_queue_ends_the_batch_and_the_moves_are_those_of_a_full_queue(start, moves, batches):
+    # the postures arrive one at a time, and each batch asks for more ticks than may be there: the
+    # ticks produced are exactly those of the same postures all queued at once, with nothing held
+    reference_queue, queue = PostureQueue(8, LOWER, UPPER), PostureQueue(8, LOWER, UPPER)
+    reference, waiting = StepInterpolator(reference_queue), StepInterpolator(queue)
+    reference.start(start)
+    waiting.start(start)
+    for target, ticks in moves:
+        reference_queue.push(target, duration=ticks * 0.001)
+    total = sum(ticks for _, ticks in moves)
+    produced = []
+    pending = list(moves)
+    for n in batches * 50:
+        rows = waiting.next_counts(n, hold=False)
+        assert len(rows) <= n
+        produced.append(rows)
+        if len(rows) < n:
+            if not pending:
+                break
+            target, ticks = pending.pop(0)
+            queue.push(target, duration=ticks * 0.001)
+    produced = np.concatenate(produced)
+    assert len(produced) == total and waiting.held_ticks == 0
+    assert np.array_equal(produced, reference.next_counts(total))
+    assert waiting.next_counts(5, hold=False).shape == (0, NUM_JOINTS)
+
+
 def test_default_step_size_moves_a_posture_that_carries_neither():
     q = PostureQueue(4, LOWER, UPPER)
     interpolator = StepInterpolator(q, default_step_size=20.0)
@@ -282,3 +312,41 @@ def test_bad_data_log_records_are_refused():
         datalog.parse_record(np.zeros(60))
     with pytest.raises(ValueError, match="layout"):
         datalog.parse_record(np.zeros(61), "time:1")
+
+
+def test_a_posture_with_a_start_time_waits_for_it_and_a_late_one_still_ends_on_time():
+    q = PostureQueue(8, LOWER, UPPER)
+    interpolator = StepInterpolator(q, tick=0.001)
+    start = stance_angles()
+    interpolator.start(start)
+    arm = stance_angles()
+    arm[JOINT_NAMES.index("r_shoulder_pitch")] = -0.5
+    q.push(arm, duration=0.020, start_time=1.030)  # due 30 ticks after the clock's 1.000 s
+    ticks = interpolator.next_counts(60, time=1.000)
+    held = angles_to_encoder(start)
+    assert np.array_equal(ticks[:30], np.tile(held, (30, 1)))  # holds until its start...
+    assert np.array_equal(ticks[49], angles_to_encoder(arm)) and not np.array_equal(ticks[48], ticks[49])
+    (event,) = interpolator.pop_events()
+    assert (event.tick, event.steps) == (30, 20)  # ...then moves for exactly its duration
+    assert interpolator.scheduled_ticks == 30 and interpolator.held_ticks == 10 and interpolator.late == 0
+    q.push(start, duration=0.020, start_time=1.100)
+    interpolator.next_counts(45, time=1.060)  # up to 1.105 s, 5 ticks into the move
+    (event,) = interpolator.pop_events()
+    assert (event.tick, event.steps) == (100, 20) and interpolator.late == 0
+    q.push(arm, duration=0.020, start_time=1.100)  # queued behind the move: its whole time is gone when it comes
+    interpolator.next_counts(15, time=1.105)
+    interpolator.next_counts(5, time=1.120)
+    (event,) = interpolator.pop_events()
+    assert event.steps == 1 and interpolator.late == 1  # ends at once: its planned end has passed too
+    q.push(start, duration=0.020, start_time=1.120)
+    interpolator.next_counts(10, time=1.125)
+    (event,) = interpolator.pop_events()
+    assert event.steps == 15 and interpolator.late == 2  # 5 ms late: 15 ticks, so it ends at 1.140 as planned
+
+
+@pytest.mark.parametrize("start_time", [math.nan, math.inf, -0.5])
+def test_bad_start_times_are_refused(start_time):
+    q = PostureQueue(4, LOWER, UPPER)
+    with pytest.raises(ValueError, match="start time"):
+        q.push(stance_angles(), duration=0.01, start_time=start_time)
+    assert len(q) == 0 and q.pushed == 0

@@ -10,15 +10,19 @@ Input, `joint_targets` (trajectory_msgs/JointTrajectory), ONE posture per messag
     round(duration / tick) ticks, so a gait's timing stays exact. Zero means "not given".
   - `points[0].effort = [step_size]`: the paper's step size, encoder pulses per 1 ms tick, in
     (0, 1000] (the joints' 5 rad/s is about 60 pulses/tick); `effort` must be empty or one value.
-- `header.stamp`, `velocities` and `accelerations` are ignored.
+- `header.stamp`: the simulated time at which the move to it starts (the JointTrajectory convention:
+  time_from_start counts from it); it is waited for, holding the posture, and a move that comes late
+  is made faster so that it still ends at stamp + duration (see `hoap3_walk.realtime.interpolator`).
+  Zero: as soon as the previous move ends. At most 60 s ahead of the clock.
+- `velocities` and `accelerations` are ignored.
 A bad message is refused whole with a logged reason (throttled per reason) and counted; it changes
 nothing else. Accepted postures are queued (a full queue drops its oldest posture, counted).
 
 Output, `joint_commands` (trajectory_msgs/JointTrajectory) for robot_sim: batches of `batch_ticks`
-points, one per tick of `tick` s, joint_names = the 21 joints in device order, positions in rad
-(fractional encoder counts converted back). `header.stamp` is the planned simulated time of the
-batch's first tick and `points[j].time_from_start` = (j + 1) * tick, the end of the tick that point
-j is applied over.
+points (fewer when a batch waits for a posture, see Pacing), one per tick of `tick` s, joint_names =
+the 21 joints in device order, positions in rad (fractional encoder counts converted back).
+`header.stamp` is the planned simulated time of the batch's first tick and `points[j].time_from_start`
+= (j + 1) * tick, the end of the tick that point j is applied over.
 
 Start: nothing is sent before `joint_states` have come for 0.1 s of simulated time (so that this
 process's subscriptions have settled and its view of the clock is fresh), nor while no one subscribes
@@ -26,14 +30,18 @@ to `joint_commands`. The current posture starts as the measured one, so the firs
 the robot is; postures that arrive before are queued.
 
 Pacing: then one tick is sent per tick of simulated time, checked at every `/clock` update (with
-use_sim_time true; otherwise once a batch on the wall clock), holding the
-last posture when the queue is empty, `lead_batches` batches ahead of the clock, so robot_sim does
-not run dry while the latency stays a couple of batches (about 20 ms). When this process was held up
-long enough for the clock to reach the last tick sent (an underrun: robot_sim may have held its
-posture meanwhile), the lead grows by a batch, up to `max_lead_batches`, and shrinks back after 10 s
-of simulated time without one. robot_sim does not report how many ticks it has buffered, so a delay
-in delivering the commands to it is not seen here: the planned times are when robot_sim applies the
-ticks only up to that transport delay (typically a few ms).
+use_sim_time true; otherwise once a batch on the wall clock) and at every posture that arrives,
+`lead_batches` batches ahead of the clock, so robot_sim does not run dry while the latency stays a
+couple of batches (about 20 ms). While postures keep coming (the last one less than `posture_wait`
+s of wall time ago), an empty queue ends the batch early and the rest waits for the next posture:
+robot_sim's lockstep waits with it, so a gait generator that falls behind on a loaded machine slows
+the simulated time down instead of freezing the robot for a moment in the middle of a step (which
+the robot's dynamics would feel). When postures stop for longer (gait_generator gone), or before the
+first one, the last posture is held. When the clock passed the last tick sent (an underrun:
+robot_sim held its posture meanwhile), the lead grows by a batch, up to `max_lead_batches`, and
+shrinks back after 10 s of simulated time without one. robot_sim does not report how many ticks it
+has buffered, so a delay in delivering the commands to it is not seen here: the planned times are
+when robot_sim applies the ticks only up to that transport delay (typically a few ms).
 
 `data_log` (std_msgs/Float64MultiArray): one record each time a posture is taken from the queue,
 with the latest `foot_pressure`, `imu/data_raw` and `joint_states`: 61 values, layout in
@@ -59,7 +67,8 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.clock import JumpThreshold, TimeJump
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType, JumpThreshold, TimeJump
 from rclpy.duration import Duration as RclpyDuration
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
@@ -81,6 +90,7 @@ from hoap3_walk.realtime.posture_queue import MAX_STEP_SIZE, PostureQueue
 from hoap3_walk.resources import urdf_path
 
 NUM_FSR = 8
+MAX_START_AHEAD = 60.0  # s: a posture due later than this after the clock is refused (it would freeze the robot)
 STARTUP_SETTLE = 0.1  # s (simulated) of joint_states before the first command (see on_joint_states)
 LEAD_DECAY = 10.0  # s (simulated) without an underrun before the extra lead shrinks by one batch
 REFUSAL_LOG_PERIOD = 1.0  # s (wall): the same reason is logged at most once per period ...
@@ -101,12 +111,12 @@ def names_reason(names: list[str]) -> str | None:
     return f"joint_names must be the {NUM_JOINTS} HOAP-3 joints each once: " + ", ".join(parts)
 
 
-def posture_from_message(msg: JointTrajectory) -> tuple[np.ndarray, float | None, float | None]:
-    """The posture of a `joint_targets` message: (angles, step size or None, duration or None).
+def posture_from_message(msg: JointTrajectory) -> tuple[np.ndarray, float | None, float | None, float | None]:
+    """The posture of a `joint_targets` message: (angles, step size or None, duration or None, start or None).
 
-    Angles in device order (rad), step size in pulses/tick, duration in s. Raises ValueError with the
-    reason when the message's shape is wrong; the values themselves (finite, joint limits, ranges)
-    are checked by `PostureQueue.push`.
+    Angles in device order (rad), step size in pulses/tick, duration and start time (header.stamp,
+    None when zero) in s. Raises ValueError with the reason when the message's shape is wrong; the
+    values themselves (finite, joint limits, ranges) are checked by `PostureQueue.push`.
     """
     names = list(msg.joint_names)
     reason = names_reason(names)
@@ -124,7 +134,8 @@ def posture_from_message(msg: JointTrajectory) -> tuple[np.ndarray, float | None
     step_size = float(point.effort[0]) if len(point.effort) == 1 else None
     seconds = point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
     duration = seconds if seconds != 0 else None
-    return angles, step_size, duration
+    start = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return angles, step_size, duration, (start if start != 0 else None)
 
 
 class Interpolator(Node):
@@ -142,6 +153,9 @@ class Interpolator(Node):
                 "loaded machine, more latency)", 1, 100)
         declare(self, "max_lead_batches", 8, "the lead grows by one batch per underrun up to this many batches",
                 1, 100)
+        self.posture_wait = declare(self, "posture_wait", 0.5, "wall time (s) since the last posture during which an "
+                                    "empty queue waits for the next posture instead of holding the last one (the "
+                                    "lockstep); 0 always holds", 0.0, 10.0)
         declare(self, "default_step_size", 10.0, "step size (encoder pulses per tick) of postures that carry "
                 "neither a step size nor a duration", 0.01, MAX_STEP_SIZE)
         urdf_file = declare(self, "urdf_file", "", "robot URDF for the joint limits; empty: the package's "
@@ -166,6 +180,8 @@ class Interpolator(Node):
         self.sent_until_ns: int | None = None
         self.from_start = [self.duration((j + 1) * self.tick) for j in range(self.batch_ticks)]
         self.ticks_sent = 0
+        self.last_posture_wall = -math.inf  # time.monotonic() of the last posture accepted
+        self.waits = 0  # batches ended early because the queue was empty while postures kept coming
         self.underruns = 0
         self.extra_lead = 0  # batches added to lead_batches after underruns
         self.calm_since_ns = 0  # simulated time (ns) of the last underrun or lead decrease
@@ -191,6 +207,10 @@ class Interpolator(Node):
             self.create_subscription(msg_type, topic, functools.partial(self.raw.__setitem__, topic),
                                      qos_profile_sensor_data, raw=True, event_callbacks=quiet)
         self.create_timer(1.0, self.publish_status)
+        # While it waits for postures, nothing else may come to call on_feed (robot_sim's lockstep waits
+        # too, so the clock stands still): a wall-clock check ends the wait after posture_wait.
+        self.waiting = False
+        self.create_timer(0.05, self.on_wait_check, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
         if self.get_parameter("use_sim_time").value:
             # Feed on every /clock update: the freshest view of the simulated time, and no timer that
             # would cost another turn of the executor per update.
@@ -204,10 +224,12 @@ class Interpolator(Node):
                                f"{self.tick * 1e3:g} ms; waiting for joint_states")
 
     def on_parameters_set(self, parameters: list[Parameter]) -> None:
-        """Apply a new default step size (the ranges were checked by the descriptors)."""
+        """Apply a new default step size or posture wait (the ranges were checked by the descriptors)."""
         for parameter in parameters:
             if parameter.name == "default_step_size":
                 self.interpolator.default_step_size = parameter.value
+            elif parameter.name == "posture_wait":
+                self.posture_wait = parameter.value
 
     def on_time_jump(self, jump: TimeJump) -> None:
         """A /clock update: feed robot_sim.
@@ -245,16 +267,21 @@ class Interpolator(Node):
     def on_target(self, msg: JointTrajectory) -> None:
         """Queue the posture of a `joint_targets` message, or refuse it with the reason."""
         try:
-            angles, step_size, duration = posture_from_message(msg)
-            self.queue.push(angles, step_size=step_size, duration=duration)
+            angles, step_size, duration, start = posture_from_message(msg)
+            if start is not None and start > self.now() + MAX_START_AHEAD:
+                raise ValueError(f"header.stamp {start:.3f} s is more than {MAX_START_AHEAD:g} s ahead of the "
+                                 f"clock ({self.now():.3f} s)")
+            self.queue.push(angles, step_size=step_size, duration=duration, start_time=start)
         except ValueError as error:
             self.refused += 1
             self.refuse("joint_targets", str(error))
             return
+        self.last_posture_wall = time.monotonic()
         if self.queue.overflows > self.overflows_logged:
             self.get_logger().warn(f"posture queue full ({self.queue.capacity}): dropped the oldest posture "
                                    f"({self.queue.overflows} so far)", throttle_duration_sec=2.0)
             self.overflows_logged = self.queue.overflows
+        self.on_feed()  # the clock may be waiting for exactly this posture (lockstep)
 
     def on_raw_joint_states(self, data: bytes) -> None:
         """Keep the latest joint_states; until started, each one is read (the start waits for them)."""
@@ -344,7 +371,7 @@ class Interpolator(Node):
         most = max(base, self.get_parameter("max_lead_batches").value)
         if self.sent_until_ns is None:
             self.sent_until_ns = self.calm_since_ns = now_ns
-        elif self.sent_until_ns <= now_ns:
+        elif self.sent_until_ns < now_ns:
             self.underruns += 1
             self.extra_lead = min(self.extra_lead + 1, most - base)
             self.get_logger().info(f"underrun: the commands ended at {self.sent_until_ns * 1e-9:.3f} s, the clock "
@@ -356,13 +383,29 @@ class Interpolator(Node):
             self.calm_since_ns = now_ns
         self.extra_lead = min(self.extra_lead, most - base)
         lead_ns = (base + self.extra_lead) * self.batch_ticks * self.tick_ns
+        hold = time.monotonic() - self.last_posture_wall >= self.posture_wait
+        self.waiting = False
         while self.sent_until_ns - now_ns < lead_ns:
-            self.send_batch(now_ns * 1e-9)
+            if not self.send_batch(now_ns * 1e-9, hold):
+                self.waits += 1
+                self.waiting = True
+                break
 
-    def send_batch(self, now: float) -> None:
-        """Publish the next `batch_ticks` commands, and a data log record for each posture taken."""
+    def on_wait_check(self) -> None:
+        """Once postures stopped for posture_wait (wall), hold the last one instead of waiting."""
+        if self.waiting and time.monotonic() - self.last_posture_wall >= self.posture_wait:
+            self.on_feed()
+
+    def send_batch(self, now: float, hold: bool = True) -> bool:
+        """Publish the next `batch_ticks` commands, and a data log record for each posture taken.
+
+        Without `hold` the batch ends where the queue runs empty; returns whether it is complete.
+        """
         first_tick = self.interpolator.ticks
-        angles = encoder_to_angles(self.interpolator.next_counts(self.batch_ticks))
+        counts = self.interpolator.next_counts(self.batch_ticks, hold, self.sent_until_ns * 1e-9)
+        if len(counts) == 0:
+            return False
+        angles = encoder_to_angles(counts)
         msg = JointTrajectory(joint_names=list(JOINT_NAMES))
         msg.header.stamp = stamp(self.sent_until_ns * 1e-9)
         msg.points = [JointTrajectoryPoint(positions=row.tolist(), time_from_start=self.from_start[j])
@@ -371,8 +414,9 @@ class Interpolator(Node):
         for event in self.interpolator.pop_events():
             start_ns = self.sent_until_ns + (event.tick - first_tick) * self.tick_ns
             self.publish_data_log(event, now, start_ns * 1e-9)
-        self.ticks_sent += self.batch_ticks
-        self.sent_until_ns += self.batch_ticks * self.tick_ns
+        self.ticks_sent += len(angles)
+        self.sent_until_ns += len(angles) * self.tick_ns
+        return len(angles) == self.batch_ticks
 
     @staticmethod
     def duration(seconds: float) -> Duration:
@@ -406,7 +450,8 @@ class Interpolator(Node):
             "postures_accepted": self.queue.pushed, "postures_refused": self.refused,
             "queue_overflows": self.queue.overflows, "postures_taken": self.interpolator.taken,
             "ticks_sent": self.ticks_sent, "ticks_held": self.interpolator.held_ticks,
-            "underruns": self.underruns, "lead_s": f"{lead:.4f}",
+            "ticks_waiting_for_start": self.interpolator.scheduled_ticks, "postures_late": self.interpolator.late,
+            "waits_for_postures": self.waits, "underruns": self.underruns, "lead_s": f"{lead:.4f}",
         }
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])

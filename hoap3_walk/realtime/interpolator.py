@@ -7,6 +7,14 @@ difference divided by that number, so all motors start and end the move together
 motor-board tick (1 ms). A posture given with a duration d instead takes exactly round(d / tick)
 ticks (at least one): that is the step size max_diff / (d / tick), and it keeps a gait's timing exact.
 
+A posture may also carry the time its move starts (a JointTrajectory's header.stamp). The
+interpolator then keeps a clock: `next_counts` is told the time at which its first tick starts, and
+each tick lasts `tick`. A move that is due later is waited for, holding the posture, until its start
+(these are planned holds, not counted as held). A move that comes late (its start has passed) is
+made faster so that it still ends at start + duration, at least one tick: after a hiccup the motion
+is back on its planned timeline within one posture, and whatever reads the plan's times (a
+balance controller comparing its references with the measured CoP) stays exact.
+
 The interpolated commands are fractional encoder counts (the increment of a motor is rarely a whole
 number of pulses); the last tick of a move is exactly the target's whole counts. With an empty queue
 the last posture is held. Each time a posture is taken from the queue a `Take` event is recorded, for
@@ -77,6 +85,8 @@ class StepInterpolator:
         self.ticks = 0  # ticks produced since `start`
         self.held_ticks = 0  # of those, ticks that held the last posture because the queue was empty
         self.taken = 0  # postures taken from the queue
+        self.late = 0  # postures whose start time had passed when their move began (shortened)
+        self.scheduled_ticks = 0  # ticks that held the posture until a move's start time
         self._start = np.zeros(NUM_JOINTS)
         self._target: np.ndarray | None = None
         self._diff = np.zeros(NUM_JOINTS)
@@ -131,13 +141,21 @@ class StepInterpolator:
             return self._target.copy()
         return self._start + self._diff * (self._done / self._steps)
 
-    def _begin(self, posture: Posture) -> None:
-        """Make `posture` the target of the next move, from the current (whole-count) posture."""
+    def _begin(self, posture: Posture, now: float) -> None:
+        """Make `posture` the target of the next move, from the current (whole-count) posture.
+
+        `now` (s) is when the move's first tick starts (NaN: no clock); a late move with a duration is
+        shortened so that it ends at its planned time.
+        """
         start = self._target
         diff = posture.counts - start
         max_diff = float(np.max(np.abs(diff)))
         if not math.isnan(posture.duration):
-            steps = duration_steps(posture.duration, self.tick)
+            duration = posture.duration
+            if not math.isnan(posture.start_time) and not math.isnan(now) and now > posture.start_time:
+                self.late += 1
+                duration = posture.start_time + posture.duration - now
+            steps = duration_steps(duration, self.tick)
             step_size = max_diff / steps
         else:
             step_size = self.default_step_size if math.isnan(posture.step_size) else posture.step_size
@@ -147,21 +165,39 @@ class StepInterpolator:
         self.taken += 1
         self._events.append(Take(posture.sequence, self.ticks, steps, step_size, start.copy(), posture.counts.copy()))
 
-    def next_counts(self, n: int) -> np.ndarray:
-        """The next `n` per-tick commands in encoder counts, shape (n, 21)."""
+    def next_counts(self, n: int, hold: bool = True, time: float = math.nan) -> np.ndarray:
+        """The next `n` per-tick commands in encoder counts, shape (n, 21).
+
+        With `hold` false an empty queue ends the batch early instead of holding the last posture: the
+        result then has fewer than `n` rows (none when no move is under way and nothing is queued), and
+        the missing ticks are produced by a later call, from the postures queued meanwhile. `time` (s)
+        is when the first of these ticks starts, for postures that carry a start time (NaN: ignore them).
+        """
         if self._target is None:
             raise RuntimeError("the interpolator has not been started (call start with the measured posture)")
         out = np.empty((n, NUM_JOINTS))
         i = 0
         while i < n:
+            now = time + i * self.tick
             if self._done >= self._steps:
+                due = self.queue.next_start_time()
+                wait = 0 if due is None or math.isnan(due) or math.isnan(now) else round((due - now) / self.tick)
+                if wait > 0:  # the next move starts later: hold until then
+                    m = min(n - i, wait)
+                    out[i:i + m] = self._target
+                    self.scheduled_ticks += m
+                    self.ticks += m
+                    i += m
+                    continue
                 posture = self.queue.pop()
+                if posture is None and not hold:
+                    return out[:i]
                 if posture is None:  # nothing queued: hold the last posture
                     out[i:] = self._target
                     self.held_ticks += n - i
                     self.ticks += n - i
                     break
-                self._begin(posture)
+                self._begin(posture, now)
             m = min(n - i, self._steps - self._done)
             # k / steps is exactly 1.0 on the last tick, and start + diff is then exactly the target
             fractions = np.arange(self._done + 1, self._done + m + 1) / self._steps
@@ -171,9 +207,9 @@ class StepInterpolator:
             i += m
         return out
 
-    def next_ticks(self, n: int) -> np.ndarray:
-        """The next `n` per-tick commands as joint angles (rad, device order), shape (n, 21)."""
-        return encoder_to_angles(self.next_counts(n))
+    def next_ticks(self, n: int, hold: bool = True, time: float = math.nan) -> np.ndarray:
+        """The next `n` per-tick commands as joint angles (rad, device order), shape (n, 21) (see `next_counts`)."""
+        return encoder_to_angles(self.next_counts(n, hold, time))
 
     def pop_events(self) -> list[Take]:
         """The `Take` events since the last call, oldest first."""

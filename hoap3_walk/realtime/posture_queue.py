@@ -4,7 +4,9 @@ The user interface converts each frame of motion from joint angles to encoder va
 with the step size; the real-time module places it into a circular queue. Here a posture is the 21
 joint angles (rad, device order, see `hoap3_walk.model.joints`), converted to whole encoder counts on
 entry, with how fast to move to it: EITHER a step size (encoder pulses per motor-board tick, the
-paper's speed control) OR a duration (s), or neither (the interpolator's default step size).
+paper's speed control) OR a duration (s), or neither (the interpolator's default step size), and
+optionally the time at which the move to it starts (s, on the interpolator's clock; see
+`hoap3_walk.realtime.interpolator`).
 
 Overflow policy: the queue holds at most `capacity` postures in a fixed ring buffer. Pushing onto a
 full queue drops the OLDEST queued posture and counts it in `overflows`: for a live gait the newest
@@ -39,6 +41,7 @@ class Posture:
     step_size: float  # pulses per tick, or NaN
     duration: float  # s, or NaN
     sequence: int
+    start_time: float = math.nan  # s: when the move to it starts; NaN: as soon as the previous move ends
 
 
 def count_limits(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -101,6 +104,7 @@ class PostureQueue:
         self._step = np.full(self.capacity, math.nan)
         self._duration = np.full(self.capacity, math.nan)
         self._sequence = np.zeros(self.capacity, dtype=np.int64)
+        self._start = np.full(self.capacity, math.nan)
         self._head = 0  # index of the oldest posture
         self._length = 0
         self.pushed = 0  # postures accepted since creation (the next sequence number)
@@ -109,13 +113,17 @@ class PostureQueue:
     def __len__(self) -> int:
         return self._length
 
-    def push(self, angles: np.ndarray, step_size: float | None = None, duration: float | None = None) -> int:
+    def push(self, angles: np.ndarray, step_size: float | None = None, duration: float | None = None,
+             start_time: float | None = None) -> int:
         """Queue a posture (rad, device order) and return its sequence number.
 
+        `start_time` (s, finite, not negative) is when the move to it starts, None: as soon as possible.
         Raises ValueError with the reason (see `check_posture`) and changes nothing when it is bad.
         A full queue drops its oldest posture first (counted in `overflows`).
         """
         reason = check_posture(angles, self.lower, self.upper, step_size, duration)
+        if reason is None and start_time is not None and not (math.isfinite(start_time) and start_time >= 0.0):
+            reason = f"start time {start_time} s is not a finite, non-negative time"
         if reason is not None:
             raise ValueError(reason)
         counts = angles_to_encoder(angles)
@@ -130,6 +138,7 @@ class PostureQueue:
         self._step[slot] = math.nan if step_size is None else float(step_size)
         self._duration[slot] = math.nan if duration is None else float(duration)
         self._sequence[slot] = self.pushed
+        self._start[slot] = math.nan if start_time is None else float(start_time)
         self._length += 1
         self.pushed += 1
         return self.pushed - 1
@@ -140,10 +149,14 @@ class PostureQueue:
             return None
         slot = self._head
         posture = Posture(self._counts[slot].copy(), float(self._step[slot]), float(self._duration[slot]),
-                          int(self._sequence[slot]))
+                          int(self._sequence[slot]), float(self._start[slot]))
         self._head = (self._head + 1) % self.capacity
         self._length -= 1
         return posture
+
+    def next_start_time(self) -> float | None:
+        """The start time (s) of the oldest posture, NaN when it has none, None when the queue is empty."""
+        return None if self._length == 0 else float(self._start[self._head])
 
     def clear(self) -> int:
         """Forget every queued posture; return how many there were."""
