@@ -4,10 +4,13 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from hoap3_walk.balance.controller import BalanceGains, ComOffsetController, LowPass, tilt_amplitude
-from hoap3_walk.balance.cop import centre_of_pressure, robot_cop
+from hoap3_walk.balance.cop import centre_of_pressure, reference_in_world, robot_cop
 from hoap3_walk.balance.fall import FallDetector
+from hoap3_walk.gait.planar import Pose2D
 from hoap3_walk.model.joints import JOINT_NAMES
 from hoap3_walk.model.kinematics import RobotModel
 from hoap3_walk.resources import urdf_path
@@ -116,3 +119,19 @@ def test_fall_detector_uses_the_base_height_and_ignores_bad_samples():
     detector = FallDetector()
     assert not detector.update_imu(0.0, np.array([math.nan, 0.0, 9.81]), np.zeros(3))
     assert detector.update_height(0.1, 0.08)
+
+
+@given(st.floats(-2, 2), st.floats(-2, 2), st.floats(-math.pi, math.pi), st.floats(-0.3, 0.3), st.floats(-0.3, 0.3),
+       st.floats(-0.5, 0.5), st.floats(-0.08, 0.08), st.floats(-0.05, 0.05))
+def test_the_reference_keeps_its_place_relative_to_the_sole_whatever_the_generator_frame_drift(
+        x, y, yaw, drift_x, drift_y, drift_yaw, ahead, aside):
+    # the reference lies `ahead`, `aside` of the planned sole; the robot's sole is elsewhere in the world
+    planned = Pose2D(x, y, yaw)
+    reference = planned.compose(Pose2D(ahead, aside, 0.0))
+    measured = Pose2D(drift_x, drift_y, drift_yaw).compose(planned)
+    world = reference_in_world(np.array([reference.x, reference.y]), planned, measured)
+    expected = measured.compose(Pose2D(ahead, aside, 0.0))
+    assert world == pytest.approx([expected.x, expected.y], abs=1e-12)
+    # no drift: the reference is where the generator put it
+    same = reference_in_world(np.array([reference.x, reference.y]), planned, planned)
+    assert same == pytest.approx([reference.x, reference.y], abs=1e-12)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from hoap3_walk.gait.planar import Pose2D
+
 MIN_LOAD = 1.0  # N: below this total force a foot (or the robot) is taken as not touching the floor
 
 
@@ -38,3 +40,18 @@ def robot_cop(forces: np.ndarray, link_poses: dict[str, np.ndarray]) -> np.ndarr
     if forces.shape != (len(FSR_ORDER),):
         raise ValueError(f"need {len(FSR_ORDER)} FSR forces, got {forces.shape}")
     return centre_of_pressure(np.maximum(forces, 0.0), fsr_sites_in_world(link_poses))
+
+
+def reference_in_world(reference: np.ndarray, planned_sole: Pose2D, measured_sole: Pose2D) -> np.ndarray:
+    """The generator's ZMP reference (m, its frame) carried into the world by the foot it stands on.
+
+    The generator's frame drifts from the world whenever a foot slips (and the path follower keeps it
+    off on purpose): comparing a reference in that frame with a CoP measured in the world would read
+    the drift as a CoP error, and the CoM offset would push the robot off balance by it. So the
+    reference is placed where it is relative to `planned_sole` (the generator's pose of a sole on the
+    floor), about `measured_sole` (the same sole measured in the world, e.g. forward kinematics on
+    the tracked base). Returns world x, y (m).
+    """
+    local = planned_sole.relative(Pose2D(float(reference[0]), float(reference[1]), 0.0))
+    world = measured_sole.compose(local)
+    return np.array([world.x, world.y])

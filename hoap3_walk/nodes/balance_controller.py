@@ -3,7 +3,10 @@
 Subscribes `foot_pressure` (std_msgs/Float64MultiArray, the 8 FSR forces in N, l then r: front outer,
 front inner, back outer, back inner), `joint_states` and `tracking/robot_pose` (the FSR sites are placed
 by forward kinematics of the encoders on the tracked base pose) and `gait/state` (the CoP reference:
-the generator's ZMP reference, stamped with the time it applies to, and the support foot's heading).
+the generator's ZMP reference, stamped with the time it applies to, its support foot and its sole
+poses). The reference is in the generator's frame, which drifts from `map` when the feet slip: it is
+carried into `map` by the support sole (in double support the left one), placed where forward
+kinematics measures that sole, so that the drift is never read as a CoP error.
 
 Publishes, once per foot_pressure sample (100 Hz of simulated time by default): `cop` and
 `cop/reference` (geometry_msgs/PointStamped in `map`), `balance/com_offset` (geometry_msgs/
@@ -28,7 +31,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from hoap3_walk.balance.controller import BalanceGains, ComOffsetController, tilt_amplitude
-from hoap3_walk.balance.cop import FSR_ORDER, robot_cop
+from hoap3_walk.balance.cop import FSR_ORDER, reference_in_world, robot_cop
+from hoap3_walk.gait.planar import Pose2D, mean_yaw
 from hoap3_walk.model.kinematics import RobotModel
 from hoap3_walk.nodes.convert import matrix_from_pose, seconds
 from hoap3_walk.nodes.params import declare
@@ -50,15 +54,17 @@ class BalanceController(Node):
         declare(self, "cop_cutoff", defaults.cop_cutoff, "low-pass cut-off on the CoP error (Hz)", 0.1, 200.0)
         declare(self, "enable_offset", defaults.enable_offset, "CoM offset correction on")
         declare(self, "enable_tilt", defaults.enable_tilt, "leg-base tilt correction on")
-        self.reference_delay = declare(self, "reference_delay", 0.08, "how long after its stamp a posture's ZMP "
-                                       "reference is executed (s): the interpolator's queue and lead", 0.0, 0.5)
+        self.reference_delay = declare(self, "reference_delay", 0.0, "how long after the time a posture is planned "
+                                       "for (its gait/state stamp, which the interpolator keeps to) its ZMP "
+                                       "reference is compared with the measured CoP (s)", 0.0, 0.5)
         self.gains = self.read_gains({})
         self.controller = ComOffsetController(self.gains)
         self.add_on_set_parameters_callback(self.on_parameters)
         self.model = RobotModel.from_urdf(urdf_path())
         self.joints: dict[str, float] | None = None
         self.base: np.ndarray | None = None
-        self.references: deque[tuple[float, np.ndarray, float]] = deque(maxlen=200)  # (time, ref, support yaw)
+        # (time, reference, support side or None, generator soles): the gait/state of each posture
+        self.references: deque[tuple[float, np.ndarray, str | None, dict[str, Pose2D]]] = deque(maxlen=200)
         self.create_subscription(Float64MultiArray, "foot_pressure", self.on_pressure, 20)
         self.create_subscription(JointState, "joint_states", self.on_joints, 10)
         self.create_subscription(PoseStamped, "tracking/robot_pose", self.on_pose, 10)
@@ -104,18 +110,21 @@ class BalanceController(Node):
         values = {kv.key: kv.value for kv in msg.status[0].values}
         try:
             reference = np.array([float(v) for v in values["zmp_reference"].split()])
-            yaw = float(values.get("support_yaw", "0"))
+            soles = {side: [float(v) for v in values[f"{side}_sole"].split()] for side in ("l", "r")}
         except (KeyError, ValueError):
-            return
-        if reference.shape == (2,) and np.all(np.isfinite(reference)) and math.isfinite(yaw):
-            self.references.append((seconds(msg.header.stamp), reference, yaw))
+            return  # a fallen robot's state (no reference), or not a gait_generator's
+        support = values.get("support")
+        numbers = [*reference, *soles["l"], *soles["r"]]
+        if reference.shape == (2,) and all(len(v) == 3 for v in soles.values()) and np.all(np.isfinite(numbers)):
+            self.references.append((seconds(msg.header.stamp), reference, support if support in ("l", "r") else None,
+                                    {side: Pose2D(*v) for side, v in soles.items()}))
 
-    def reference_at(self, time: float) -> tuple[np.ndarray, float] | None:
-        """The ZMP reference that applies at `time`: the newest one stamped no later."""
+    def reference_at(self, time: float) -> tuple[np.ndarray, str | None, dict[str, Pose2D]] | None:
+        """The gait state (reference, support, soles) that applies at `time`: the newest one stamped no later."""
         best = None
-        for stamp, reference, yaw in self.references:
+        for stamp, *state in self.references:
             if stamp <= time + 1e-6:
-                best = (reference, yaw)
+                best = tuple(state)
             else:
                 break
         return best
@@ -135,7 +144,14 @@ class BalanceController(Node):
         cop = robot_cop(forces, poses)
         # The CoP answers the posture that is being executed, which left the generator reference_delay ago.
         found = self.reference_at(time - self.get_parameter("reference_delay").value)
-        reference, yaw = found if found is not None else (None, 0.0)
+        reference, yaw = None, 0.0
+        if found is not None:
+            planned, support, soles = found
+            measured = {side: Pose2D.from_matrix(poses[f"{side}_sole"]) for side in ("l", "r")}
+            anchor = support or "l"  # a sole on the floor
+            reference = reference_in_world(planned, soles[anchor], measured[anchor])
+            # the error in the support foot's axes as the robot stands (the generator turns it back with its own)
+            yaw = measured[support].yaw if support else mean_yaw(measured["l"].yaw, measured["r"].yaw)
         offset = self.controller.update(time, cop, reference, yaw)
         stamp = now.to_msg()
         if cop is not None:

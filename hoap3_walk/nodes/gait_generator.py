@@ -8,7 +8,9 @@ support foot's frame, m) and `balance/tilt` (std_msgs/Float64: leg-base tilt amp
 
 Publishes one posture per `frame_interval` on `joint_targets` (trajectory_msgs/JointTrajectory: the
 21 joints, one point whose time_from_start is the time the interpolator takes to reach it: the
-paper's step-size speed control), `gait/state` (diagnostic_msgs/DiagnosticArray, one status "gait"
+paper's step-size speed control; header.stamp is the simulated time at which that move starts, so
+that the interpolator keeps the gait's timeline exactly and `gait/state`'s stamps are when each
+posture is reached), `gait/state` (diagnostic_msgs/DiagnosticArray, one status "gait"
 with phase, support foot, parameters, clips and adjustments) and `gait/footprints`
 (visualization_msgs/MarkerArray: planned and landed footprints in `map`).
 """
@@ -43,6 +45,8 @@ from hoap3_walk.nodes.params import declare, refuse_non_finite
 from hoap3_walk.resources import urdf_path
 
 BALANCE_TIMEOUT = 0.5  # s of sim time without balance messages before the gait says it is open loop
+START_DELAY = 0.1  # s: the first posture's move starts this long after the generator starts, beyond the
+# interpolator's lead (at most 8 batches of 10 ms), so that the timeline starts on time
 
 
 class GaitGeneratorNode(Node):
@@ -247,7 +251,7 @@ class GaitGeneratorNode(Node):
             self.generator.com_offset = np.zeros(2)
             self.generator.tilt_amplitude = 0.0
         if self.clock_origin is None:
-            self.clock_origin = now - self.generator.time
+            self.clock_origin = now + START_DELAY - self.generator.time
         # Postures run `lead_time` ahead of the clock; at most a few per call so a stall does not burst.
         for _ in range(5):
             if self.generator.time >= now - self.clock_origin + self.lead:
@@ -264,8 +268,7 @@ class GaitGeneratorNode(Node):
         """Command the measured posture, so the interpolator follows the robot instead of fighting it."""
         if self.joints is None:
             return
-        msg = JointTrajectory(joint_names=list(JOINT_NAMES))
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg = JointTrajectory(joint_names=list(JOINT_NAMES))  # stamp zero: as soon as possible
         if self.held is None:  # fixed from the fall on: re-measuring it every frame lets it sag
             self.held = np.clip([self.joints[n] for n in JOINT_NAMES], self.lower, self.upper)  # encoders overshoot
         msg.points = [JointTrajectoryPoint(positions=self.held.tolist(),
@@ -284,9 +287,9 @@ class GaitGeneratorNode(Node):
         self.state_pub.publish(msg)
 
     def publish_posture(self, posture: Posture) -> None:
-        """One posture on joint_targets; time_from_start is the time to reach it."""
+        """One posture on joint_targets: the move to it starts at header.stamp and lasts time_from_start."""
         msg = JointTrajectory(joint_names=list(JOINT_NAMES))
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = Time(seconds=self.clock_origin + posture.time - posture.duration).to_msg()
         msg.points = [JointTrajectoryPoint(positions=posture.q.tolist(),
                                            time_from_start=Duration(seconds=posture.duration).to_msg())]
         self.targets_pub.publish(msg)
@@ -307,6 +310,9 @@ class GaitGeneratorNode(Node):
         support = posture.support if posture.support in ("l", "r") else None
         yaw = posture.feet[support].yaw if support else posture.feet["l"].interpolate(posture.feet["r"], 0.5).yaw
         values["support_yaw"] = f"{yaw:.4f}"
+        for side in ("l", "r"):  # the generator's soles (its frame; the balance node anchors the reference on them)
+            sole = posture.feet[side]
+            values[f"{side}_sole"] = f"{sole.x:.5f} {sole.y:.5f} {sole.yaw:.5f}"
         for name in RANGES:
             values[f"param.{name}"] = f"{getattr(p, name):.4g}"
         for clip in posture.clips:
@@ -332,7 +338,7 @@ class GaitGeneratorNode(Node):
                                   else f"swing, support {posture.support}",
                                   values=[KeyValue(key=k, value=v) for k, v in values.items()])
         msg = DiagnosticArray(status=[status])
-        # stamped with the simulated time at which this posture is reached (they are sent a lead ahead)
+        # stamped with the simulated time at which this posture is reached (the interpolator keeps to it)
         msg.header.stamp = Time(seconds=self.clock_origin + posture.time).to_msg()
         self.state_pub.publish(msg)
 

@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hoap3_walk.balance.controller import BalanceGains, ComOffsetController, tilt_amplitude
-from hoap3_walk.balance.cop import robot_cop
+from hoap3_walk.balance.cop import reference_in_world, robot_cop
 from hoap3_walk.gait.footsteps import Footstep
 from hoap3_walk.gait.generator import GaitGenerator, Posture
-from hoap3_walk.gait.planar import Pose2D, wrap_angle
+from hoap3_walk.gait.planar import Pose2D, mean_yaw, wrap_angle
 from hoap3_walk.model.joints import JOINT_NAMES
 from hoap3_walk.model.kinematics import RobotModel
 from hoap3_walk.sim.robot import HoapSim
@@ -148,13 +148,19 @@ class Balance:
         forces = np.concatenate([feet["l"].fsr, feet["r"].fsr])
         poses = self.model.link_poses(dict(zip(JOINT_NAMES, sim.joint_positions(), strict=True)), sim.base_pose())
         cop = robot_cop(forces, poses)
-        reference = posture.zmp_reference
+        support = posture.support if posture.support in ("l", "r") else None
+        reference = None
+        if posture.zmp_reference is not None:
+            anchor = support or "l"  # a foot on the floor; in double support both are
+            reference = reference_in_world(posture.zmp_reference, posture.feet[anchor],
+                                           Pose2D.from_matrix(poses[f"{anchor}_sole"]))
         if cop is not None and reference is not None:
             self.trace.append((sim.time, cop, np.array(reference)))
         if not self.enabled:
             return
-        support = posture.support if posture.support in ("l", "r") else None
-        yaw = posture.feet[support].yaw if support else posture.feet["l"].interpolate(posture.feet["r"], 0.5).yaw
+        # the error in the support foot's axes as the robot stands (the generator turns it back with its own)
+        measured = {side: Pose2D.from_matrix(poses[f"{side}_sole"]).yaw for side in ("l", "r")}
+        yaw = measured[support] if support else mean_yaw(measured["l"], measured["r"])
         generator.com_offset = self.controller.update(sim.time, cop, reference, yaw)
         generator.tilt_amplitude = tilt_amplitude(self.gains)
 
