@@ -58,7 +58,7 @@
 /**/planner:
   ros__parameters:
     use_sim_time: true
-    clearance: 0.15            # m: the robot's half width with its arms, plus a margin
+    clearance: 0.22            # m: the half width the walking robot sweeps (0.184: shoulders + sway), plus a margin
     world_file: ""             # "" = the package's config/world.yaml
 
 /**/path_follower:

@@ -64,11 +64,11 @@ def test_plan_path_over_dds_and_latched_plan(graph):
     assert len(poses) > 2
     assert (poses[0].pose.position.x, poses[0].pose.position.y) == pytest.approx((0.4, 0.5))
     assert (poses[-1].pose.position.x, poses[-1].pose.position.y) == pytest.approx((3.6, 2.5))
-    # The only way through the divider is its 0.4 m door at y 1.3..1.7 m.
+    # The only way through the divider is its 0.5 m door at y 1.25..1.75 m.
     xy = [(p.pose.position.x, p.pose.position.y) for p in poses]
     crossing = [a[1] + (2.0 - a[0]) * (b[1] - a[1]) / (b[0] - a[0]) for a, b in itertools.pairwise(xy)
                 if (a[0] - 2.0) * (b[0] - 2.0) <= 0 and a[0] != b[0]]
-    assert len(crossing) == 1 and 1.45 - 1e-6 <= crossing[0] <= 1.55 + 1e-6
+    assert len(crossing) == 1 and 1.47 - 1e-6 <= crossing[0] <= 1.53 + 1e-6
     deadline = time.monotonic() + 10
     while not got and time.monotonic() < deadline:
         time.sleep(0.01)
@@ -88,7 +88,7 @@ def test_failures_give_an_empty_path_and_bad_parameters_are_refused(graph):
     result = planner.set_parameters([Parameter("world_file", value="/nonexistent/world.yaml")])[0]
     assert not result.successful and "cannot read" in result.reason
     # A wider robot no longer fits the door.
-    assert planner.set_parameters([Parameter("clearance", value=0.25)])[0].successful
+    assert planner.set_parameters([Parameter("clearance", value=0.26)])[0].successful
     assert call(client, pose(0.4, 0.5), pose(3.6, 2.5)).plan.poses == []
 
 

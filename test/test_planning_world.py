@@ -23,10 +23,10 @@ def test_package_world_has_a_narrow_door_only_a_clearance_path_fits():
     assert world.bounds == (0.0, 0.0, 4.0, 3.0)
     assert len(world.obstacles) >= 4
     assert {o.kind for o in world.obstacles} >= {"box", "cylinder", "polygon"}
-    ok = plan_path(world.footprints(), world.start[:2], world.goal[:2], 0.15, world.bounds)
+    ok = plan_path(world.footprints(), world.start[:2], world.goal[:2], 0.22, world.bounds)
     assert ok.ok, ok.message
-    # 0.40 m door: r = 0.15 passes, r = 0.21 (0.42 m) does not.
-    assert not plan_path(world.footprints(), world.start[:2], world.goal[:2], 0.21, world.bounds).ok
+    # 0.50 m door: r = 0.22 (the default) passes, r = 0.26 (0.52 m) does not.
+    assert not plan_path(world.footprints(), world.start[:2], world.goal[:2], 0.26, world.bounds).ok
 
 
 def test_footprints_cover_the_obstacles():

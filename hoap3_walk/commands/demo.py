@@ -38,7 +38,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world", metavar="FILE", help="world file (default: the package's config/world.yaml)")
     parser.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "YAW"), help="start pose (m, m, rad)")
     parser.add_argument("--goal", nargs=3, type=float, metavar=("X", "Y", "YAW"), help="goal pose (m, m, rad)")
-    parser.add_argument("--clearance", type=float, default=0.15, help="clearance r of the path (m), default 0.15")
+    parser.add_argument("--clearance", type=float, default=0.22,
+                        help="clearance r of the path (m), default 0.22 (the walking robot sweeps 0.184 m each side)")
     parser.add_argument("--gui", action="store_true", help="open the pybullet GUI (needs a display)")
     parser.add_argument("--out", metavar="DIR", help="output folder (default runs/<timestamp>)")
     parser.add_argument("--timeout", type=float, default=400.0, help="give up after this much simulated time (s)")

@@ -21,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world", metavar="FILE", help="world file (default: the package's config/world.yaml)")
     parser.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"), help="start (m), default from the world")
     parser.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal (m), default from the world")
-    parser.add_argument("--clearance", type=float, default=0.15, metavar="R", help="clearance r (m), default 0.15")
+    parser.add_argument("--clearance", type=float, default=0.22, metavar="R", help="clearance r (m), default 0.22")
     parser.add_argument("--out", metavar="PNG", default="plan.png", help="picture to write (default plan.png)")
 
 

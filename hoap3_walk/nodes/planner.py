@@ -81,8 +81,10 @@ class Planner(Node):
 
     def __init__(self) -> None:
         super().__init__("planner")
-        self.declare_parameter("clearance", 0.15, ParameterDescriptor(
-            description="clearance r (m) kept from every obstacle: HOAP-3 half width with arms (~0.12) + margin",
+        self.declare_parameter("clearance", 0.22, ParameterDescriptor(
+            description="clearance r (m) kept from every obstacle: the half width the walking HOAP-3 sweeps "
+                        "(shoulders 0.136 m from base_link, plus the body's 4.7 cm sway over each support foot) "
+                        "+ a margin for tracking error",
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=1.0, step=0.0)]))
         self.declare_parameter("world_file", "", ParameterDescriptor(
             description="world YAML (bounds, obstacles, start, goal); empty: the package's config/world.yaml"))
