@@ -16,9 +16,11 @@ import numpy as np
 
 from hoap3_walk.gait.footsteps import Footstep
 from hoap3_walk.gait.planar import Pose2D
+from hoap3_walk.model.kinematics import RobotModel
 from hoap3_walk.report.filmstrip import RobotState, closest_approach, filmstrip
 from hoap3_walk.report.pictures import draw_cop, draw_footprints
-from hoap3_walk.report.summary import goal_errors, path_deviation_rms
+from hoap3_walk.report.summary import base_footprint, goal_errors, path_deviation_rms
+from hoap3_walk.resources import urdf_path
 
 SAMPLE_PERIOD = 0.1  # s of simulated time between the robot states kept for the filmstrip and distances
 
@@ -30,7 +32,8 @@ class Outcome:
     start: tuple[float, float, float]
     goal: tuple[float, float, float]
     states: list[RobotState] = field(default_factory=list)
-    landed: list[Footstep] = field(default_factory=list)
+    landed: list[Footstep] = field(default_factory=list)  # in the generator's frame, as gait/state says
+    landing_times: list[float] = field(default_factory=list)  # s (simulated), when each of them lands
     cop: list[tuple[float, float, float]] = field(default_factory=list)
     reference: list[tuple[float, float, float]] = field(default_factory=list)
     falls: int = 0
@@ -41,19 +44,22 @@ class Outcome:
 
     def finish(self, world, planned, clearance: float, out: Path, wall_time: float) -> dict:
         """Compute the summary and write the pictures into `out`."""
-        track = np.array([s.base[:2, 3] for s in self.states]) if self.states else np.zeros((0, 2))
-        final = Pose2D.from_matrix(self.states[-1].base) if self.states else Pose2D(*self.start)
+        model = RobotModel.from_urdf(urdf_path())
+        footprints = [base_footprint(model, s.joints, s.base) for s in self.states]
+        track = np.array([[f.x, f.y] for f in footprints]) if footprints else np.zeros((0, 2))
+        soles = measured_soles(model, self.states, self.landed, self.landing_times)
+        final = footprints[-1] if footprints else Pose2D(*self.start)
         goal_error, heading_error = goal_errors((final.x, final.y, final.yaw), self.goal)
         reached = self.follower.get("state") == "reached"
         distance, contacts = closest_approach(world, self.states[:: max(1, len(self.states) // 400)])
-        draw_footprints(world, planned, self.landed, track, clearance, str(out / "footprints.png"),
+        draw_footprints(world, planned, soles, track, clearance, str(out / "footprints.png"),
                         title=f"{len(self.landed)} steps, goal error {goal_error * 100:.1f} cm, "
                               f"{'reached' if reached else 'not reached'}")
         cop = np.array(self.cop) if self.cop else np.zeros((0, 3))
         reference = np.array(self.reference) if self.reference else np.zeros((0, 3))
         draw_cop(cop[:, 0] if len(cop) else cop, cop[:, 1:] if len(cop) else cop, reference, str(out / "cop.png"))
         filmstrip(world, self.states, str(out / "filmstrip.png"))
-        # base_footprint (REP-120) lies under base_link on the floor: its track against the plan
+        # base_footprint (REP-120: the midpoint of the soles) against the plan
         deviation = path_deviation_rms(track[len(track) // 20:], planned.path) if len(track) else math.nan
         sim_time = self.sim_end - self.sim_start
         return {"reached_goal": reached, "goal_error_m": goal_error, "goal_heading_error_deg": heading_error,
@@ -63,6 +69,25 @@ class Outcome:
                 "clearance_m": clearance, "sim_time_s": sim_time, "wall_time_s": wall_time,
                 "follower_state": self.follower.get("state", ""), "follower_reason": self.follower.get("reason", ""),
                 "message": self.message, "start": list(self.start), "goal": list(self.goal)}
+
+
+def measured_soles(model: RobotModel, states: list[RobotState], landed: list[Footstep], times: list[float],
+                   settle: float = 0.2) -> list[Footstep]:
+    """Where each landed foot really stood, in `map`.
+
+    Its sole by forward kinematics on the tracked base, `settle` s (simulated) after the landing. The
+    generator's own landing poses are in its frame, which drifts from `map` as the feet slip (the path
+    follower corrects for it from tracking).
+    """
+    soles, k = [], 0
+    for step, landing in zip(landed, times, strict=True):
+        while k < len(states) and states[k].time < landing + settle:
+            k += 1
+        if k == len(states):
+            break
+        sole = model.link_poses(states[k].joints, states[k].base)[f"{step.side}_sole"]
+        soles.append(Footstep(step.side, Pose2D.from_matrix(sole)))
+    return soles
 
 
 def _values(msg) -> dict[str, str]:
@@ -113,6 +138,7 @@ def watch(world, start, goal, planned, args, out: Path, stop: threading.Event) -
             if "landed" in values and not math.isnan(outcome.sim_start):
                 side, x, y, yaw = values["landed"].split()
                 outcome.landed.append(Footstep(side, Pose2D(float(x), float(y), float(yaw))))
+                outcome.landing_times.append(seconds(msg.header.stamp))
             fallen = values.get("phase") == "fallen"
             if fallen and not seen["fallen"]:
                 outcome.falls += 1

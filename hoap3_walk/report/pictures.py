@@ -47,7 +47,7 @@ def draw_footprints(world, plan, landed: list[Footstep], base_track: np.ndarray,
                                     edgecolor=colour, lw=0.6, zorder=5))
     if len(base_track):
         axis.plot(base_track[:, 0], base_track[:, 1], "-", color="#1f77b4", lw=0.8, zorder=6,
-                  label="base_link (tracking)")
+                  label="base_footprint (tracking + FK)")
     axis.plot([], [], "s", color="#d62728", alpha=0.5, label="left footprints")
     axis.plot([], [], "s", color="#2ca02c", alpha=0.5, label="right footprints")
     axis.set_aspect("equal")
@@ -62,19 +62,42 @@ def draw_footprints(world, plan, landed: list[Footstep], base_track: np.ndarray,
     plt.close(figure)
 
 
-def draw_cop(times: np.ndarray, cop: np.ndarray, reference: np.ndarray, out: str) -> None:
-    """Measured CoP and its reference over time, x and y (m, map)."""
+def draw_cop(times: np.ndarray, cop: np.ndarray, reference: np.ndarray, out: str, window: float = 10.0) -> None:
+    """Measured CoP against its reference, and the deviation |CoP - reference| over the whole walk.
+
+    x and y (m, map) are shown over a `window` (s) in the middle of the walk, where the steps can be
+    told apart. `times` (N,) and `cop` (N x 2) are the measured samples, `reference` (K x 3) rows of (time, x, y).
+    """
     plt = _pyplot()
-    figure, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
-    for k, (axis, name) in enumerate(zip(axes, ("x", "y"), strict=True)):
+    figure, axes = plt.subplots(3, 1, figsize=(11, 8))
+    times, cop, reference = np.asarray(times, float), np.asarray(cop, float), np.asarray(reference, float)
+    middle = (times[0] + times[-1]) / 2 if len(times) else 0.0
+    shown = (middle - window / 2, middle + window / 2)
+    for k, (axis, name) in enumerate(zip(axes[:2], ("x", "y"), strict=True)):
         if len(reference):
-            axis.plot(reference[:, 0], reference[:, k + 1], "k--", lw=1, label="reference (ZMP plan)")
+            inside = (reference[:, 0] >= shown[0]) & (reference[:, 0] <= shown[1])
+            axis.plot(reference[inside, 0], reference[inside, k + 1], "k--", lw=1.2, label="reference (ZMP plan)")
         if len(cop):
-            axis.plot(times, cop[:, k], color="tab:blue", lw=0.7, label="measured CoP (8 FSRs)")
+            inside = (times >= shown[0]) & (times <= shown[1])
+            axis.plot(times[inside], cop[inside, k], color="tab:blue", lw=0.8, label="measured CoP (8 FSRs)")
         axis.set_ylabel(f"{name} (m, map)")
+        axis.set_xlim(*shown)
         axis.grid(alpha=0.3)
         axis.legend(fontsize=8, loc="upper left")
-    axes[-1].set_xlabel("simulated time (s)")
+    axes[1].set_xlabel(f"simulated time (s): {window:g} s in the middle of the walk")
+    axis = axes[2]
+    if len(cop) and len(reference) > 1:
+        order = np.argsort(reference[:, 0])
+        ref_x = np.interp(times, reference[order, 0], reference[order, 1])
+        ref_y = np.interp(times, reference[order, 0], reference[order, 2])
+        deviation = np.hypot(cop[:, 0] - ref_x, cop[:, 1] - ref_y)
+        rms = float(np.sqrt(np.mean(deviation**2)))
+        axis.plot(times, deviation * 1000, color="tab:red", lw=0.6, label="|CoP - reference|")
+        axis.axhline(rms * 1000, color="k", lw=1, label=f"RMS {rms * 1000:.1f} mm")
+        axis.legend(fontsize=8, loc="upper left")
+    axis.set_ylabel("deviation (mm)")
+    axis.set_xlabel("simulated time (s): the whole walk")
+    axis.grid(alpha=0.3)
     figure.suptitle("Centre of pressure during the walk")
     figure.tight_layout()
     figure.savefig(out, dpi=110)
