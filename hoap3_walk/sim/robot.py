@@ -5,18 +5,27 @@ Motors run under position control, and the tracking system of the paper's §VI g
 Time advances only through `step()`, one physics step (default 1 ms, the motor boards' frame) at a
 time, so the simulation is deterministic and as fast as the machine allows; pacing against the wall
 clock is the node's job. Joint arrays are in device order (`hoap3_walk.model.joints.JOINT_NAMES`).
+
+pybullet gets the URDF with its fixed links folded into the links that carry them (exact masses,
+centres of mass and inertias, the same shapes at the same places), except the FSR pads: each
+constraint row (motor, contact, joint limit) costs pybullet time in proportion to the number of links,
+and this leaves 29 of the 36. Every URDF frame stays available (`link_pose`).
 """
 
 from __future__ import annotations
 
 import math
+import tempfile
+import xml.etree.ElementTree as ET
+from collections.abc import Iterable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pybullet
 
 from hoap3_walk.model.joints import JOINT_NAMES, NUM_JOINTS, joint_table, quantize
-from hoap3_walk.model.urdf import load_urdf
+from hoap3_walk.model.urdf import UrdfError, UrdfModel, load_urdf, rpy_matrix
 from hoap3_walk.resources import urdf_path as default_urdf_path
 
 GRAVITY = 9.81  # m/s^2
@@ -74,6 +83,156 @@ def _pose_matrix(position, orientation) -> np.ndarray:
     return transform
 
 
+def _inverse(transform: np.ndarray) -> np.ndarray:
+    """Inverse of a rigid 4x4 transform."""
+    inverse = np.eye(4)
+    inverse[:3, :3] = transform[:3, :3].T
+    inverse[:3, 3] = -transform[:3, :3].T @ transform[:3, 3]
+    return inverse
+
+
+# --- the URDF as pybullet gets it: fixed links folded into the links that carry them ---------------------------
+
+
+def _rpy(rotation: np.ndarray) -> tuple[float, float, float]:
+    """URDF roll, pitch, yaw (rad) of a rotation matrix (the inverse of `rpy_matrix`)."""
+    pitch = math.atan2(-rotation[2, 0], math.hypot(rotation[0, 0], rotation[1, 0]))
+    if math.hypot(rotation[0, 0], rotation[1, 0]) < 1e-12:  # gimbal lock: put it all in roll
+        return math.atan2(-rotation[1, 2], rotation[1, 1]), pitch, 0.0
+    return math.atan2(rotation[2, 1], rotation[2, 2]), pitch, math.atan2(rotation[1, 0], rotation[0, 0])
+
+
+def _numbers(values) -> str:
+    return " ".join(repr(float(v)) for v in values)
+
+
+def _element_origin(element: ET.Element, where: str) -> np.ndarray:
+    """The 4x4 transform of an element's <origin> (identity when it has none)."""
+    transform = np.eye(4)
+    origin = element.find("origin")
+    if origin is None:
+        return transform
+    try:
+        xyz = [float(v) for v in origin.get("xyz", "0 0 0").split()]
+        rpy = [float(v) for v in origin.get("rpy", "0 0 0").split()]
+    except ValueError as error:
+        raise UrdfError(f"{where}: origin is not a number list") from error
+    if len(xyz) != 3 or len(rpy) != 3 or not np.all(np.isfinite(xyz + rpy)):
+        raise UrdfError(f"{where}: origin needs 3 finite numbers in xyz and in rpy")
+    transform[:3, 3] = xyz
+    transform[:3, :3] = rpy_matrix(*rpy)
+    return transform
+
+
+def _set_origin(element: ET.Element, transform: np.ndarray, first: bool = True) -> None:
+    origin = element.find("origin")
+    if origin is None:
+        origin = ET.Element("origin")
+        element.insert(0 if first else len(element), origin)
+    origin.set("xyz", _numbers(transform[:3, 3]))
+    origin.set("rpy", _numbers(_rpy(transform[:3, :3])))
+
+
+def _contact_key(link: ET.Element) -> tuple:
+    """A link's <contact> parameters, comparable (empty without any)."""
+    contact = link.find("contact")
+    return () if contact is None else tuple(sorted((c.tag, tuple(sorted(c.attrib.items()))) for c in contact))
+
+
+def fold_fixed_links(model: UrdfModel, source: str, keep: Iterable[str] = ()
+                     ) -> tuple[str, dict[str, tuple[str, np.ndarray]]]:
+    """The URDF of `model` with its fixed links, except those in `keep`, folded into their parents.
+
+    A folded link becomes part of its nearest ancestor that stays a link: masses add up, the centre of
+    mass and the inertia about it are the exact composite ones, visuals and collisions keep their places.
+    A fixed link whose <contact> parameters are not its parent's stays a link. Relative mesh paths become
+    absolute, so the text loads from anywhere. Returns the text and, for every link of `model`, (the link
+    it is part of, its frame in that link's frame as a 4x4 transform).
+    """
+    root = ET.fromstring(model.text)
+    elements = {link.get("name"): link for link in root.findall("link")}
+    parent_joint = {joint.child: joint for joint in model.joints}
+    unknown = sorted(set(keep) - set(elements))
+    if unknown:
+        raise UrdfError(f"{source}: no links {unknown} to keep")
+    kept = {model.root} | {j.child for j in model.joints if j.kind != "fixed"} | set(keep)
+    placed: dict[str, tuple[str, np.ndarray]] = {}
+
+    def place(name: str) -> tuple[str, np.ndarray]:
+        if name not in placed:
+            target, frame = name, np.eye(4)
+            if name not in kept:
+                joint = parent_joint[name]
+                target, frame = place(joint.parent)
+                if _contact_key(elements[name]) != _contact_key(elements[target]):
+                    kept.add(name)  # pybullet's contact parameters are per link: it keeps its own
+                    target, frame = name, np.eye(4)
+                else:
+                    frame = frame @ joint.origin
+            placed[name] = (target, frame)
+        return placed[name]
+
+    parts: dict[str, list[tuple[str, np.ndarray]]] = {}
+    for name in elements:
+        target, frame = place(name)
+        if target != name:
+            parts.setdefault(target, []).append((name, frame))
+    for target, folded in parts.items():
+        element = elements[target]
+        inertials = [(model.links[target], np.eye(4))] + [(model.links[n], frame) for n, frame in folded]
+        inertials = [(inertial, frame) for inertial, frame in inertials if inertial is not None]
+        for name, frame in folded:
+            for tag in ("visual", "collision"):
+                for shape in elements[name].findall(tag):
+                    _set_origin(shape, frame @ _element_origin(shape, f"{source}: link {name} {tag}"))
+                    element.append(shape)
+        if not inertials:
+            continue
+        mass = sum(inertial.mass for inertial, _ in inertials)
+        centres = [frame[:3, :3] @ inertial.com + frame[:3, 3] for inertial, frame in inertials]
+        com = sum(inertial.mass * c for (inertial, _), c in zip(inertials, centres, strict=True)) / mass \
+            if mass > 0 else np.zeros(3)
+        inertia = np.zeros((3, 3))
+        for (inertial, frame), centre in zip(inertials, centres, strict=True):
+            offset = centre - com  # parallel axes
+            inertia += frame[:3, :3] @ inertial.inertia @ frame[:3, :3].T + inertial.mass * (
+                offset @ offset * np.eye(3) - np.outer(offset, offset))
+        # In principal axes: pybullet would diagonalise a full tensor itself, iteratively, and its inertial
+        # frame (hence the link frame it reports) would be off by some 1e-7 rad.
+        axes, moments = np.eye(3), np.diag(inertia).copy()
+        if np.any(inertia[~np.eye(3, dtype=bool)] != 0.0):
+            moments, axes = np.linalg.eigh(inertia)
+            if np.linalg.det(axes) < 0:
+                axes[:, 0] = -axes[:, 0]
+        for old in element.findall("inertial"):
+            element.remove(old)
+        new = ET.Element("inertial")
+        ET.SubElement(new, "origin", xyz=_numbers(com), rpy=_numbers(_rpy(axes)))
+        ET.SubElement(new, "mass", value=repr(float(mass)))
+        ET.SubElement(new, "inertia", ixx=repr(float(moments[0])), ixy="0", ixz="0", iyy=repr(float(moments[1])),
+                      iyz="0", izz=repr(float(moments[2])))
+        element.insert(0, new)
+    for joint in root.findall("joint"):
+        child = joint.find("child").get("link")
+        if child not in kept:
+            root.remove(joint)
+            continue
+        parent = joint.find("parent")
+        target, frame = place(parent.get("link"))
+        if target != parent.get("link"):  # a kept link hanging from a folded one
+            parent.set("link", target)
+            _set_origin(joint, frame @ _element_origin(joint, f"{source}: joint {joint.get('name')}"), first=False)
+    for name, element in elements.items():
+        if name not in kept:
+            root.remove(element)
+    base = Path(source).resolve().parent
+    for mesh in root.iter("mesh"):
+        filename = mesh.get("filename", "")
+        if filename and "://" not in filename and not Path(filename).is_absolute():
+            mesh.set("filename", str(base / filename))
+    return ET.tostring(root, encoding="unicode"), {name: place(name) for name in elements}
+
+
 @dataclass
 class FootContact:
     """What one foot senses: the four FSR normal forces (N) and the wrench (N, N*m) in its sole frame."""
@@ -86,12 +245,21 @@ class FootContact:
 class HoapSim:
     """A pybullet world with a ground plane, obstacles and the HOAP-3."""
 
+    KEEP_LINKS: tuple[str, ...] = FSR_LINKS  # fixed links that are not folded into their parents
+
     def __init__(self, config: SimConfig | None = None, urdf: str | None = None) -> None:
         self.config = config or SimConfig()
         if not (1e-4 <= self.config.physics_dt <= 0.01):
             raise ValueError(f"physics_dt must be within [1e-4, 1e-2] s, got {self.config.physics_dt}")
         self.urdf_path = str(urdf or default_urdf_path())
-        load_urdf(self.urdf_path)  # a clear error naming the file before pybullet's terse one
+        model = load_urdf(self.urdf_path)  # a clear error naming the file before pybullet's terse one
+        missing = [n for n in (*FSR_LINKS, "l_sole", "r_sole", "imu_link") if n not in model.links]
+        if missing:
+            raise UrdfError(f"{self.urdf_path}: the simulated sensors need the links {missing}")
+        # The FSR pads stay links of their own: pybullet's contact breaking threshold scales with the size of
+        # a link's collision compound, so pads folded into one foot compound would touch down differently.
+        self._folded_urdf, self._frames_by_name = fold_fixed_links(model, self.urdf_path, keep=self.KEEP_LINKS)
+        self._root_link = model.root
         self.rng = np.random.default_rng(self.config.seed)
         mode = pybullet.GUI if self.config.gui else pybullet.DIRECT
         self.client = pybullet.connect(mode)
@@ -103,6 +271,10 @@ class HoapSim:
         self.lower = np.array([j.lower for j in self.joints])
         self.upper = np.array([j.upper for j in self.joints])
         self.velocity_limits = np.array([j.velocity for j in self.joints])
+        # constant arguments of every motor command, built once
+        self._motor_forces = [j.effort for j in self.joints]
+        self._position_gains = [self.config.position_gain] * NUM_JOINTS
+        self._velocity_gains = [self.config.velocity_gain] * NUM_JOINTS
         self.command = stance_angles()
         self.command_velocity = np.zeros(NUM_JOINTS)
         self.reset()
@@ -113,26 +285,39 @@ class HoapSim:
     def _build_world(self) -> None:
         self._call(pybullet.resetSimulation)
         self._call(pybullet.setGravity, 0, 0, -GRAVITY)
-        # Pyramid friction: pybullet's cone friction makes the standing CoP chatter by centimetres. A 2 mm
-        # contact threshold keeps the raised foot plate out of the solver until it is about to touch.
+        # Pyramid friction: pybullet's cone friction makes the standing CoP chatter by centimetres. The contact
+        # breaking threshold is a factor on each collision shape's size (Bullet's relative threshold): 0.002
+        # keeps a pad's contacts up to some 0.025 mm above the floor, the foot plate's up to about 0.2 mm.
         self._call(pybullet.setPhysicsEngineParameter, fixedTimeStep=self.config.physics_dt,
                    numSolverIterations=self.config.solver_iterations, numSubSteps=0, enableConeFriction=0,
                    contactBreakingThreshold=0.002)
         plane = self._call(pybullet.createCollisionShape, pybullet.GEOM_PLANE)
         self.ground = self._call(pybullet.createMultiBody, 0, plane)
         self._call(pybullet.changeDynamics, self.ground, -1, lateralFriction=SOLE_FRICTION)
-        self.robot = self._call(pybullet.loadURDF, self.urdf_path, [0, 0, 0.3],
-                                flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        with tempfile.TemporaryDirectory(prefix="hoap3_sim_") as folder:  # loadURDF reads files only
+            folded = Path(folder) / Path(self.urdf_path).name
+            folded.write_text(self._folded_urdf)
+            self.robot = self._call(pybullet.loadURDF, str(folded), [0, 0, 0.3],
+                                    flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
         names = {}
+        link_index = {self._root_link: -1}
         for i in range(self._call(pybullet.getNumJoints, self.robot)):
             info = self._call(pybullet.getJointInfo, self.robot, i)
             names[info[1].decode()] = i
-            names["link:" + info[12].decode()] = i
+            link_index[info[12].decode()] = i
         self.joint_ids = [names[n] for n in JOINT_NAMES]
-        self.link_ids = {k[5:]: v for k, v in names.items() if k.startswith("link:")}
-        self.link_ids["base_link"] = -1
-        self.fsr_ids = [self.link_ids[n] for n in FSR_LINKS]
-        self.imu_id = self.link_ids["imu_link"]
+        # Every URDF frame: (pybullet link that carries it, its pose in that link's centre-of-mass frame).
+        # From the centre of mass because pybullet hands out link frames in single precision (1e-7).
+        self._frames = {}
+        for name, (carrier, frame) in self._frames_by_name.items():
+            info = self._call(pybullet.getDynamicsInfo, self.robot, link_index[carrier])
+            self._frames[name] = (link_index[carrier], _inverse(_pose_matrix(info[3], info[4])) @ frame)
+        self.link_ids = {name: index for name, (index, _) in self._frames.items()}  # the carrying pybullet link
+        self._sole_carriers = [self._frames["l_sole"][0], self._frames["r_sole"][0]]
+        # pybullet link of each pad -> (foot, index in FSR_SITES)
+        self._pads = {link_index[name]: (k // 4, k % 4) for k, name in enumerate(FSR_LINKS)}
+        self._bodies = sorted(set(link_index.values()))
+        self._masses = np.array([self._call(pybullet.getDynamicsInfo, self.robot, i)[0] for i in self._bodies])
         # Passive joints (none today) and the default velocity motors would fight the position motors.
         self._call(pybullet.setJointMotorControlArray, self.robot, self.joint_ids, pybullet.VELOCITY_CONTROL,
                    forces=[0.0] * NUM_JOINTS)
@@ -204,6 +389,7 @@ class HoapSim:
         self.command = q.copy()
         self.command_velocity = np.zeros(NUM_JOINTS)
         self._apply_command()
+        self._holding, self._last_request = True, None  # motors at rest on `q`; no request seen since
         self._last_imu_velocity = np.zeros(3)
         self._last_imu_time = self.time
 
@@ -215,27 +401,33 @@ class HoapSim:
         without the lag of a servo that damps towards standing still.
         """
         q = np.asarray(q, dtype=float)
+        if q.shape == (NUM_JOINTS,) and self._holding and q.tobytes() == self._last_request:
+            return  # the same angles again, held still: the motors have these targets already
         if q.shape != (NUM_JOINTS,) or not np.all(np.isfinite(q)):
             raise ValueError(f"a command needs {NUM_JOINTS} finite joint angles")
-        q = np.clip(quantize(q), self.lower, self.upper)
+        request = q.tobytes()
+        # (minimum/maximum: np.clip's own overhead is several times theirs on 21 numbers)
+        q = np.minimum(np.maximum(quantize(q), self.lower), self.upper)
         # after a gap in the commands the change is a jump, not a velocity: cap it at the joints' limits
-        self.command_velocity = np.clip((q - self.command) / self.config.physics_dt, -self.velocity_limits,
-                                        self.velocity_limits)
-        self.command = q
-        self._apply_command()
+        velocity = np.minimum(np.maximum((q - self.command) / self.config.physics_dt, -self.velocity_limits),
+                              self.velocity_limits)
+        holding = not velocity.any()
+        if not (holding and self._holding and np.array_equal(q, self.command)):  # else: no new targets
+            self.command, self.command_velocity = q, velocity
+            self._apply_command()
+        self._holding, self._last_request = holding, request
 
     def _apply_command(self) -> None:
         # Motor boards take encoder counts: the command resolution is 1/209 degree.
         self._call(pybullet.setJointMotorControlArray, self.robot, self.joint_ids, pybullet.POSITION_CONTROL,
                    targetPositions=self.command.tolist(), targetVelocities=self.command_velocity.tolist(),
-                   forces=[j.effort for j in self.joints],
-                   positionGains=[self.config.position_gain] * NUM_JOINTS,
-                   velocityGains=[self.config.velocity_gain] * NUM_JOINTS)
+                   forces=self._motor_forces, positionGains=self._position_gains, velocityGains=self._velocity_gains)
 
     def step(self, ticks: int = 1) -> None:
         """Advance the physics by `ticks` steps of `physics_dt`."""
+        step, client = pybullet.stepSimulation, self.client
         for _ in range(ticks):
-            self._call(pybullet.stepSimulation)
+            step(physicsClientId=client)
             self.ticks += 1
         self.time = self.ticks * self.config.physics_dt
 
@@ -253,25 +445,26 @@ class HoapSim:
 
     def link_pose(self, link: str) -> np.ndarray:
         """Ground-truth pose (4x4) of a URDF link frame in the world."""
-        if link == "base_link":
+        if link not in self._frames:
+            raise KeyError(f"no link {link!r} in {self.urdf_path}")
+        index, frame = self._frames[link]
+        if index < 0:
             position, orientation = self._call(pybullet.getBasePositionAndOrientation, self.robot)
-            return _pose_matrix(position, orientation) @ np.linalg.inv(self._inertial_in_base)
-        state = self._call(pybullet.getLinkState, self.robot, self.link_ids[link], computeForwardKinematics=True)
-        return _pose_matrix(state[4], state[5])
+        else:
+            position, orientation = self._call(pybullet.getLinkState, self.robot, index,
+                                               computeForwardKinematics=True)[:2]
+        return _pose_matrix(position, orientation) @ frame
 
     def base_pose(self) -> np.ndarray:
         """Ground-truth pose (4x4) of base_link in the world (the tracking system's `map`)."""
-        return self.link_pose("base_link")
+        return self.link_pose(self._root_link)
 
     def imu(self) -> tuple[np.ndarray, np.ndarray]:
         """Accelerometer (m/s^2, specific force including gravity) and gyro (rad/s) in imu_link axes.
 
         The acceleration is the mean over the time since the previous call (the sensor board averages too).
         """
-        state = self._call(pybullet.getLinkState, self.robot, self.imu_id, computeLinkVelocity=True,
-                           computeForwardKinematics=True)
-        rotation = np.array(pybullet.getMatrixFromQuaternion(state[5])).reshape(3, 3)
-        velocity, angular = np.array(state[6]), np.array(state[7])
+        rotation, velocity, angular = self._imu_site()
         elapsed = self.time - self._last_imu_time
         accel_world = (velocity - self._last_imu_velocity) / elapsed if elapsed > 0 else np.zeros(3)
         self._last_imu_velocity, self._last_imu_time = velocity, self.time
@@ -281,27 +474,56 @@ class HoapSim:
         gyro = rotation.T @ angular + np.array(noise.gyro_bias) + self.rng.normal(0.0, noise.gyro_std, 3)
         return accel, gyro
 
+    def _imu_site(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """imu_link's orientation (3x3), linear velocity (m/s) and angular velocity (rad/s), world axes."""
+        index, frame = self._frames["imu_link"]
+        state = self._call(pybullet.getLinkState, self.robot, index, computeLinkVelocity=True,
+                           computeForwardKinematics=True)
+        site = _pose_matrix(state[0], state[1]) @ frame
+        # pybullet gives the velocity of the carrying link's centre of mass: v_site = v_com + w x (site - com)
+        wx, wy, wz = angular = np.array(state[7])
+        rx, ry, rz = site[:3, 3] - state[0]
+        velocity = np.array(state[6]) + np.array([wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx])
+        return site[:3, :3], velocity, angular
+
     def feet(self, noisy: bool = True) -> dict[str, FootContact]:
-        """Per foot ("l", "r"): the four FSR forces and the ground reaction wrench in the sole frame."""
+        """Per foot ("l", "r"): the four FSR forces and the ground reaction wrench in the sole frame.
+
+        Each FSR reads the normal force of the floor on its pad; the wrench is that of the pads' contacts.
+        """
+        soles = self._call(pybullet.getLinkStates, self.robot, self._sole_carriers, computeForwardKinematics=True)
+        poses = [_pose_matrix(state[0], state[1]) @ self._frames[f"{side}_sole"][1]
+                 for side, state in zip(("l", "r"), soles, strict=True)]
+        forces = [[0.0] * 4, [0.0] * 4]
+        sums = [[0.0] * 6, [0.0] * 6]  # force x y z, torque x y z about the sole origin, world axes
+        # A handful of contacts: plain float arithmetic beats numpy's per-call overhead here.
+        for contact in self._call(pybullet.getContactPoints, self.robot, self.ground):
+            pad = self._pads.get(contact[3])
+            if pad is None:  # not a pad (the plate, a fallen robot's body): no FSR reads it
+                continue
+            foot, site = pad
+            normal, (n, d1, d2), f1, f2 = contact[9], (contact[7], contact[11], contact[13]), contact[10], contact[12]
+            fx = normal * n[0] + f1 * d1[0] + f2 * d2[0]  # n: on the floor, pointing at the robot
+            fy = normal * n[1] + f1 * d1[1] + f2 * d2[1]
+            fz = normal * n[2] + f1 * d1[2] + f2 * d2[2]
+            origin = poses[foot][:3, 3]
+            px, py, pz = contact[6][0] - origin[0], contact[6][1] - origin[1], contact[6][2] - origin[2]
+            total = sums[foot]
+            total[0] += fx
+            total[1] += fy
+            total[2] += fz
+            total[3] += py * fz - pz * fy
+            total[4] += pz * fx - px * fz
+            total[5] += px * fy - py * fx
+            forces[foot][site] += normal
         result = {}
-        for side in ("l", "r"):
-            sole = self.link_pose(f"{side}_sole")
-            forces = np.zeros(4)
-            total_force, total_torque = np.zeros(3), np.zeros(3)
-            for k, site in enumerate(FSR_SITES):
-                link = self.link_ids[f"{side}_fsr_{site}"]
-                for contact in self._call(pybullet.getContactPoints, self.robot, self.ground, link, -1):
-                    normal = np.array(contact[7])  # on the ground, pointing at the robot
-                    force = contact[9] * normal + contact[10] * np.array(contact[11]) + contact[12] * np.array(
-                        contact[13])
-                    forces[k] += contact[9]
-                    point = np.array(contact[6])
-                    total_force += force
-                    total_torque += np.cross(point - sole[:3, 3], force)
+        for foot, side in enumerate(("l", "r")):
+            fsr = np.array(forces[foot])
             if noisy and self.config.fsr_noise_std > 0:
-                forces = np.maximum(forces + self.rng.normal(0.0, self.config.fsr_noise_std, 4), 0.0)
-            rotation = sole[:3, :3]
-            result[side] = FootContact(forces, rotation.T @ total_force, rotation.T @ total_torque)
+                fsr = np.maximum(fsr + self.rng.normal(0.0, self.config.fsr_noise_std, 4), 0.0)
+            rotation = poses[foot][:3, :3]
+            total = np.array(sums[foot])
+            result[side] = FootContact(fsr, rotation.T @ total[:3], rotation.T @ total[3:])
         return result
 
     def contact_cop(self) -> np.ndarray | None:
@@ -315,15 +537,10 @@ class HoapSim:
     def centre_of_mass(self) -> np.ndarray:
         """Ground-truth whole-body CoM (m, world)."""
         position, _ = self._call(pybullet.getBasePositionAndOrientation, self.robot)
-        total = self._call(pybullet.getDynamicsInfo, self.robot, -1)[0]
-        weighted = total * np.array(position)
-        for link in self.link_ids.values():
-            if link < 0:
-                continue
-            mass = self._call(pybullet.getDynamicsInfo, self.robot, link)[0]
-            weighted += mass * np.array(self._call(pybullet.getLinkState, self.robot, link)[0])
-            total += mass
-        return weighted / total
+        links = self._bodies[1:]  # after the base (-1)
+        centres = [position] + [state[0] for state in self._call(pybullet.getLinkStates, self.robot, links,
+                                                                  computeForwardKinematics=True)]
+        return self._masses @ np.array(centres) / self._masses.sum()
 
     def obstacle_distance(self, max_distance: float = 2.0) -> float:
         """Closest distance (m) between any robot link and any obstacle (negative when penetrating)."""
