@@ -335,13 +335,13 @@ def test_a_posture_with_a_start_time_waits_for_it_and_a_late_one_still_ends_on_t
     assert (event.tick, event.steps) == (100, 20) and interpolator.late == 0
     q.push(arm, duration=0.020, start_time=1.100)  # queued behind the move: its whole time is gone when it comes
     interpolator.next_counts(15, time=1.105)
-    interpolator.next_counts(5, time=1.120)
+    interpolator.next_counts(25, time=1.120)
     (event,) = interpolator.pop_events()
-    assert event.steps == 1 and interpolator.late == 1  # ends at once: its planned end has passed too
-    q.push(start, duration=0.020, start_time=1.120)
-    interpolator.next_counts(10, time=1.125)
+    assert event.steps == 20 and interpolator.late == 1  # its end has passed too: full length, not a jerk
+    q.push(start, duration=0.020, start_time=1.140)
+    interpolator.next_counts(10, time=1.145)
     (event,) = interpolator.pop_events()
-    assert event.steps == 15 and interpolator.late == 2  # 5 ms late: 15 ticks, so it ends at 1.140 as planned
+    assert event.steps == 15 and interpolator.late == 2  # 5 ms late: 15 ticks, so it ends at 1.160 as planned
 
 
 @pytest.mark.parametrize("start_time", [math.nan, math.inf, -0.5])

@@ -10,7 +10,7 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray, Header, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -155,6 +155,8 @@ def test_bad_commands_are_refused_with_a_reason_and_the_simulation_keeps_running
 
 def test_reset_stands_a_fallen_robot_up_again(sim):
     _, node, recorder = sim
+    resets = []
+    node.create_subscription(Header, "robot_sim/resets", resets.append, 10)
     publisher = node.create_publisher(JointTrajectory, "joint_commands", 10)
     assert wait_until(lambda: publisher.get_subscription_count() > 0, 30)
     lean = stance_angles()
@@ -172,6 +174,8 @@ def test_reset_stands_a_fallen_robot_up_again(sim):
     future = client.call_async(Trigger.Request())
     assert wait_until(future.done, 30) and future.result().success
     start = recorder.sim_time()
+    assert wait_until(lambda: resets, 30), "no robot_sim/resets message"  # the controllers hear of it
+    assert abs(resets[0].stamp.sec + resets[0].stamp.nanosec * 1e-9 - start) < 0.5
     assert wait_until(lambda: recorder.sim_time() > start + 2.0, 60)
     pose = recorder.get("tracking/robot_pose")[-1][1].pose
     assert pose.position.z > 0.2 and abs(pose.position.x) < 0.02 and abs(pose.position.y) < 0.02

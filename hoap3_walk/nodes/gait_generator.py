@@ -18,12 +18,14 @@ with phase, support foot, parameters, clips and adjustments) and `gait/footprint
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Path
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -63,8 +65,17 @@ class GaitGeneratorNode(Node):
         self.lead = declare(self, "lead_time", 0.03, "how far ahead of the simulated clock postures are sent (s): "
                             "the interpolator's queue absorbs scheduling hiccups", 0.0, 1.0)
         self.max_feedback_age = declare(self, "max_feedback_age", 0.06, "balance offsets older than this (s of sim "
-                                        "time, counted to when the posture is reached) are not applied", 0.0, 1.0)
+                                        "time, counted to when the posture is reached) are not applied; at least "
+                                        "a frame and a sensor period plus margins, or every posture would wait",
+                                        0.04, 1.0)
+        self.balance_wait = declare(self, "balance_wait", 0.2, "lockstep with balance_controller: while it runs, "
+                                    "a posture waits for an offset measured at most max_feedback_age before it is "
+                                    "reached, for up to this wall time (s; then the gait goes on open loop); 0: "
+                                    "never wait", 0.0, 10.0)
         self.stale_feedback = 0
+        self.offset_stamp = -math.inf  # sim time (s) of the balance offset in use
+        self.waiting_since: float | None = None  # wall time the frame loop began to wait for an offset
+        self.balance_timed_out = False  # balance_controller did not answer within balance_wait
         self.held: np.ndarray | None = None  # the posture held after a fall
         self.cmd_timeout = declare(self, "cmd_timeout", 0.5, "seconds without cmd_vel before the robot stops",
                                    0.05, 10.0)
@@ -102,6 +113,9 @@ class GaitGeneratorNode(Node):
         self.state_pub = self.create_publisher(DiagnosticArray, "gait/state", 10)
         self.footprints_pub = self.create_publisher(MarkerArray, "gait/footprints", 10)
         self.create_timer(interval, self.on_frame)
+        # while the frame loop waits for the balance offset, simulated time stands still (the lockstep):
+        # a wall-clock check ends the wait
+        self.create_timer(0.05, self.on_wait_check, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self.on_parameters)
 
     # --- parameters ---------------------------------------------------------------------------------
@@ -175,14 +189,22 @@ class GaitGeneratorNode(Node):
                                    throttle_duration_sec=1.0)
             return
         # Feedback that is old by the time the posture it shapes is reached destabilises the robot (a
-        # 50 ms loop delay already does at 0.1 m/s): late offsets are dropped, and the gait goes open loop.
-        age = self.now() + self.lead - (msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
-        if age > self.max_feedback_age:
+        # 50 ms loop delay already does at 0.1 m/s): late offsets are dropped (and the next posture waits
+        # for a fresh one, see produce).
+        if self.clock_origin is not None:
+            reached = self.clock_origin + self.generator.time + self.generator.config.frame_interval
+        else:
+            reached = self.now() + self.lead
+        if reached - seconds(msg.header.stamp) > self.max_feedback_age:
             self.stale_feedback += 1
             return
         self.generator.com_offset = offset
         self.last_balance_time = self.now()
+        self.offset_stamp = seconds(msg.header.stamp)
         self.stale_feedback = 0
+        self.balance_timed_out = False
+        if self.waiting_since is not None:
+            self.produce()  # the posture that waited for this offset
 
     def on_tilt(self, msg: Float64) -> None:
         """The balance controller's leg-base tilt amplitude (rad)."""
@@ -246,15 +268,45 @@ class GaitGeneratorNode(Node):
             self.get_logger().info("no cmd_vel for cmd_timeout: stopping")
             self.velocity = Velocity(0.0, 0.0, 0.0)
             self.generator.request_stop()
-        balance_live = self.last_balance_time is not None and now - self.last_balance_time < BALANCE_TIMEOUT
+        if self.clock_origin is None:
+            self.clock_origin = now + START_DELAY - self.generator.time
+        self.produce()
+
+    def balance_live(self) -> bool:
+        """Whether balance_controller's offsets are coming (and answered in time when last waited for)."""
+        return (self.last_balance_time is not None and self.now() - self.last_balance_time < BALANCE_TIMEOUT
+                and not self.balance_timed_out)
+
+    def on_wait_check(self) -> None:
+        """A wait for the balance offset that lasted balance_wait (wall): go on open loop."""
+        if self.waiting_since is not None and time.monotonic() - self.waiting_since >= self.balance_wait:
+            self.get_logger().warn(f"no balance offset within balance_wait = {self.balance_wait:g} s: walking on "
+                                   "open loop", throttle_duration_sec=5.0)
+            self.balance_timed_out = True
+            self.produce()
+
+    def produce(self) -> None:
+        """Publish the postures due: `lead_time` ahead of the clock, each after its balance offset.
+
+        With balance_controller running, a posture is made only once an offset measured at most
+        max_feedback_age before the posture is reached has come (the loop's delay is then the same
+        whatever the machine's load: the lockstep of robot_sim and the interpolator waits with it).
+        """
+        if not self.ready or self.clock_origin is None or self.falls.fallen:
+            return
+        now = self.now()
+        balance_live = self.balance_live()
         if not balance_live:
             self.generator.com_offset = np.zeros(2)
             self.generator.tilt_amplitude = 0.0
-        if self.clock_origin is None:
-            self.clock_origin = now + START_DELAY - self.generator.time
+        self.waiting_since = None
         # Postures run `lead_time` ahead of the clock; at most a few per call so a stall does not burst.
         for _ in range(5):
             if self.generator.time >= now - self.clock_origin + self.lead:
+                break
+            reached = self.clock_origin + self.generator.time + self.generator.config.frame_interval
+            if balance_live and self.balance_wait > 0 and self.offset_stamp < reached - self.max_feedback_age:
+                self.waiting_since = self.waiting_since or time.monotonic()
                 break
             posture = self.generator.step()
             self.publish_posture(posture)

@@ -52,8 +52,10 @@ gyro[3], encoder[21], command[21]); the layout's one dimension is labelled with 
 capacity, postures accepted, refused, dropped (overflows) and taken, ticks sent and held, estimated
 underruns (robot_sim may have run dry), the lead (s).
 
-If the simulated clock goes backwards (robot_sim restarted, a bag replayed), the queue is cleared and
-the interpolator starts again from the next `joint_states`.
+If the simulated clock goes backwards (robot_sim restarted, a bag replayed), or robot_sim says on
+`robot_sim/resets` (std_msgs/Header) that it stood the robot up again, the queue is cleared and the
+interpolator starts again from the measured posture (`joint_states` for 0.1 s, as at start-up); the
+postures that came meanwhile were made for the robot before the reset and are dropped too.
 """
 
 from __future__ import annotations
@@ -78,7 +80,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from hoap3_walk.model.joints import JOINT_NAMES, NUM_JOINTS, angles_to_encoder, encoder_to_angles, joint_table
@@ -194,6 +196,7 @@ class Interpolator(Node):
         self.log_pub = self.create_publisher(Float64MultiArray, "data_log", 100)
         self.status_pub = self.create_publisher(DiagnosticArray, "interpolator/status", 10)
         self.create_subscription(JointTrajectory, "joint_targets", self.on_target, 50)
+        self.create_subscription(Header, "robot_sim/resets", self.on_reset, 10)
         # The sensors are only read for the data log (once per posture): keep their latest bytes and
         # deserialize on demand, which saves most of this process's time per sensor message.
         self.raw: dict[str, bytes | None] = {"joint_states": None, "imu/data_raw": None, "foot_pressure": None}
@@ -243,6 +246,13 @@ class Interpolator(Node):
         self.get_logger().warn(f"the simulated clock went back by {-jump.delta.nanoseconds * 1e-9:.3f} s: "
                                f"{self.queue.clear()} queued postures forgotten, restarting from joint_states")
         self.restart_pending = True
+
+    def on_reset(self, msg: Header) -> None:
+        """robot_sim stood the robot up again: start again from the measured posture."""
+        self.get_logger().info(f"robot_sim reset the robot: {self.queue.clear()} queued postures forgotten, "
+                               "restarting from joint_states")
+        self.restart_pending = True
+        self.first_state_ns = None
 
     def now(self) -> float:
         """The simulated time (s)."""
@@ -327,6 +337,8 @@ class Interpolator(Node):
             if stamp_ns - self.first_state_ns < STARTUP_SETTLE * 1e9:
                 return
             self.first_state_ns = None
+            if self.restart_pending:  # what came before the restart was made for the robot before it
+                self.queue.clear()
             self.interpolator.start(angles)
             self.restart_pending = False
             self.sent_until_ns = None

@@ -24,7 +24,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
@@ -104,6 +104,8 @@ class RobotSim(Node):
         self.obstacles_pub = self.create_publisher(MarkerArray, "tracking/obstacles", LATCHED)
         self.description_pub = self.create_publisher(String, "robot_description", LATCHED)
         self.status_pub = self.create_publisher(DiagnosticArray, "robot_sim/status", 10)
+        # one message per `reset` (stamp: the simulated time of it), so controllers restart from the new posture
+        self.resets_pub = self.create_publisher(Header, "robot_sim/resets", 10)
         self.create_subscription(JointTrajectory, "joint_commands", self.on_commands, 20)
         self.create_service(Trigger, "reset", self.on_reset)
 
@@ -161,6 +163,7 @@ class RobotSim(Node):
             self.commands.clear()
             self.last_arrival = -math.inf
             self.sim.reset(*self.start)
+            self.resets_pub.publish(Header(stamp=self.now_stamp(), frame_id="map"))
         response.success = True
         response.message = f"robot standing at {self.start}"
         self.get_logger().info(response.message)

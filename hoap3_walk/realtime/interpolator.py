@@ -10,10 +10,12 @@ ticks (at least one): that is the step size max_diff / (d / tick), and it keeps 
 A posture may also carry the time its move starts (a JointTrajectory's header.stamp). The
 interpolator then keeps a clock: `next_counts` is told the time at which its first tick starts, and
 each tick lasts `tick`. A move that is due later is waited for, holding the posture, until its start
-(these are planned holds, not counted as held). A move that comes late (its start has passed) is
-made faster so that it still ends at start + duration, at least one tick: after a hiccup the motion
+(these are planned holds, not counted as held). A move that comes a little late (its start has passed,
+its end has not) is made faster so that it still ends at start + duration: after a hiccup the motion
 is back on its planned timeline within one posture, and whatever reads the plan's times (a
-balance controller comparing its references with the measured CoP) stays exact.
+balance controller comparing its references with the measured CoP) stays exact. A move whose whole
+time has passed keeps its duration (squeezing it into one tick would jerk the robot): the timeline is
+then shifted by the delay.
 
 The interpolated commands are fractional encoder counts (the increment of a motor is rarely a whole
 number of pulses); the last tick of a move is exactly the target's whole counts. With an empty queue
@@ -154,7 +156,8 @@ class StepInterpolator:
             duration = posture.duration
             if not math.isnan(posture.start_time) and not math.isnan(now) and now > posture.start_time:
                 self.late += 1
-                duration = posture.start_time + posture.duration - now
+                if now < posture.start_time + posture.duration:
+                    duration = posture.start_time + posture.duration - now
             steps = duration_steps(duration, self.tick)
             step_size = max_diff / steps
         else:
