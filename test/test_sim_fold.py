@@ -134,6 +134,7 @@ def test_imu_site_moves_as_the_unfolded_imu_link(sim, unfolded):
     for _ in range(10):
         pose_both(sim, unfolded, random_state(rng, sim))
         rotation, velocity, angular = sim._imu_site()
+        rotation = np.reshape(rotation, (3, 3))
         state = pybullet.getLinkState(body, links["imu_link"], computeLinkVelocity=True,
                                       computeForwardKinematics=True, physicsClientId=client)
         # the unfolded imu_link's centre of mass is its frame: its pose comes in double precision
@@ -286,3 +287,29 @@ def test_roll_pitch_yaw_of_a_rotation_gives_it_back_also_at_gimbal_lock():
     for roll, pitch, yaw in angles:
         rotation = rpy_matrix(roll, pitch, yaw)
         assert np.allclose(rpy_matrix(*_rpy(rotation)), rotation, atol=1e-12)
+
+
+def test_imu_and_fsr_noise_are_the_seeded_streams_they_were():
+    from hoap3_walk.sim.robot import ImuNoise, SimConfig
+
+    noise = ImuNoise(accel_bias=(0.1, -0.2, 0.3), gyro_bias=(0.01, 0.0, -0.01))
+    sim = HoapSim(SimConfig(seed=7, imu_noise=noise))
+    try:
+        sim.step(200)
+        rng = np.random.default_rng(7)
+        rotation, velocity, angular = sim._imu_site()  # reading the site draws nothing
+        rotation = np.reshape(rotation, (3, 3))
+        mean_accel = (np.array(velocity) - np.array(sim._last_imu_velocity)) / (sim.time - sim._last_imu_time)
+        specific = rotation.T @ (mean_accel + np.array([0.0, 0.0, GRAVITY]))
+        expected_accel = specific + noise.accel_bias + rng.normal(0, 0.05, 3)
+        expected_gyro = rotation.T @ np.array(angular) + noise.gyro_bias + rng.normal(0, 0.005, 3)
+        accel, gyro = sim.imu()
+        assert np.allclose(accel, expected_accel, atol=1e-12) and np.allclose(gyro, expected_gyro, atol=1e-12)
+        clean = sim.feet(noisy=False)
+        noisy = sim.feet()
+        for side in ("l", "r"):
+            expected = np.maximum(clean[side].fsr + rng.normal(0.0, sim.config.fsr_noise_std, 4), 0.0)
+            assert np.array_equal(noisy[side].fsr, expected)
+            assert np.array_equal(noisy[side].force, clean[side].force)
+    finally:
+        sim.close()

@@ -91,6 +91,24 @@ def _inverse(transform: np.ndarray) -> np.ndarray:
     return inverse
 
 
+def _compose(position, orientation, frame: tuple[tuple, tuple]) -> tuple[list[float], list[float]]:
+    """Rotation (row-major, 9) and translation (3) of the pose (position, quaternion) times `frame`.
+
+    `frame` is (rotation row-major, translation). Plain floats: right after a physics step numpy's calls
+    run from cold caches and cost several times this arithmetic.
+    """
+    a = pybullet.getMatrixFromQuaternion(orientation)
+    b, u = frame
+    rotation = [a[i] * b[j] + a[i + 1] * b[j + 3] + a[i + 2] * b[j + 6] for i in (0, 3, 6) for j in (0, 1, 2)]
+    translation = [position[k] + a[3 * k] * u[0] + a[3 * k + 1] * u[1] + a[3 * k + 2] * u[2] for k in (0, 1, 2)]
+    return rotation, translation
+
+
+def _transposed_times(rotation: list[float], vector) -> list[float]:
+    """rotation.T @ vector for a row-major 3x3 rotation."""
+    return [rotation[j] * vector[0] + rotation[j + 3] * vector[1] + rotation[j + 6] * vector[2] for j in (0, 1, 2)]
+
+
 # --- the URDF as pybullet gets it: fixed links folded into the links that carry them ---------------------------
 
 
@@ -308,10 +326,11 @@ class HoapSim:
         self.joint_ids = [names[n] for n in JOINT_NAMES]
         # Every URDF frame: (pybullet link that carries it, its pose in that link's centre-of-mass frame).
         # From the centre of mass because pybullet hands out link frames in single precision (1e-7).
-        self._frames = {}
+        self._frames = {}  # name -> (pybullet link, (rotation row-major, translation) from its CoM frame)
         for name, (carrier, frame) in self._frames_by_name.items():
             info = self._call(pybullet.getDynamicsInfo, self.robot, link_index[carrier])
-            self._frames[name] = (link_index[carrier], _inverse(_pose_matrix(info[3], info[4])) @ frame)
+            offset = _inverse(_pose_matrix(info[3], info[4])) @ frame
+            self._frames[name] = (link_index[carrier], (tuple(offset[:3, :3].ravel()), tuple(offset[:3, 3])))
         self.link_ids = {name: index for name, (index, _) in self._frames.items()}  # the carrying pybullet link
         self._sole_carriers = [self._frames["l_sole"][0], self._frames["r_sole"][0]]
         # pybullet link of each pad -> (foot, index in FSR_SITES)
@@ -390,7 +409,7 @@ class HoapSim:
         self.command_velocity = np.zeros(NUM_JOINTS)
         self._apply_command()
         self._holding, self._last_request = True, None  # motors at rest on `q`; no request seen since
-        self._last_imu_velocity = np.zeros(3)
+        self._last_imu_velocity = [0.0, 0.0, 0.0]
         self._last_imu_time = self.time
 
     def set_command(self, q: np.ndarray) -> None:
@@ -453,7 +472,9 @@ class HoapSim:
         else:
             position, orientation = self._call(pybullet.getLinkState, self.robot, index,
                                                computeForwardKinematics=True)[:2]
-        return _pose_matrix(position, orientation) @ frame
+        r, t = _compose(position, orientation, frame)
+        return np.array([[r[0], r[1], r[2], t[0]], [r[3], r[4], r[5], t[1]], [r[6], r[7], r[8], t[2]],
+                         [0.0, 0.0, 0.0, 1.0]])
 
     def base_pose(self) -> np.ndarray:
         """Ground-truth pose (4x4) of base_link in the world (the tracking system's `map`)."""
@@ -466,25 +487,30 @@ class HoapSim:
         """
         rotation, velocity, angular = self._imu_site()
         elapsed = self.time - self._last_imu_time
-        accel_world = (velocity - self._last_imu_velocity) / elapsed if elapsed > 0 else np.zeros(3)
+        last = self._last_imu_velocity
+        # specific force: what the accelerometer feels is the acceleration plus the floor's push against g
+        accel_world = ([(velocity[k] - last[k]) / elapsed for k in (0, 1, 2)] if elapsed > 0 else [0.0, 0.0, 0.0])
+        accel_world[2] += GRAVITY
         self._last_imu_velocity, self._last_imu_time = velocity, self.time
         noise = self.config.imu_noise
-        specific = rotation.T @ (accel_world + np.array([0.0, 0.0, GRAVITY]))
-        accel = specific + np.array(noise.accel_bias) + self.rng.normal(0.0, noise.accel_std, 3)
-        gyro = rotation.T @ angular + np.array(noise.gyro_bias) + self.rng.normal(0.0, noise.gyro_std, 3)
-        return accel, gyro
+        # one draw for both (the same numbers as an accelerometer draw, then a gyro draw)
+        white = self.rng.normal(0.0, (noise.accel_std,) * 3 + (noise.gyro_std,) * 3).tolist()
+        accel = [f + b + n for f, b, n in zip(_transposed_times(rotation, accel_world), noise.accel_bias, white[:3],
+                                               strict=True)]
+        gyro = [w + b + n for w, b, n in zip(_transposed_times(rotation, angular), noise.gyro_bias, white[3:],
+                                              strict=True)]
+        return np.array(accel), np.array(gyro)
 
-    def _imu_site(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """imu_link's orientation (3x3), linear velocity (m/s) and angular velocity (rad/s), world axes."""
+    def _imu_site(self) -> tuple[list[float], list[float], tuple]:
+        """imu_link's orientation (row-major 3x3), linear and angular velocity (m/s, rad/s), world axes."""
         index, frame = self._frames["imu_link"]
         state = self._call(pybullet.getLinkState, self.robot, index, computeLinkVelocity=True,
                            computeForwardKinematics=True)
-        site = _pose_matrix(state[0], state[1]) @ frame
+        rotation, site = _compose(state[0], state[1], frame)
         # pybullet gives the velocity of the carrying link's centre of mass: v_site = v_com + w x (site - com)
-        wx, wy, wz = angular = np.array(state[7])
-        rx, ry, rz = site[:3, 3] - state[0]
-        velocity = np.array(state[6]) + np.array([wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx])
-        return site[:3, :3], velocity, angular
+        (wx, wy, wz), (vx, vy, vz), com = state[7], state[6], state[0]
+        rx, ry, rz = site[0] - com[0], site[1] - com[1], site[2] - com[2]
+        return rotation, [vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx], state[7]
 
     def feet(self, noisy: bool = True) -> dict[str, FootContact]:
         """Per foot ("l", "r"): the four FSR forces and the ground reaction wrench in the sole frame.
@@ -492,7 +518,7 @@ class HoapSim:
         Each FSR reads the normal force of the floor on its pad; the wrench is that of the pads' contacts.
         """
         soles = self._call(pybullet.getLinkStates, self.robot, self._sole_carriers, computeForwardKinematics=True)
-        poses = [_pose_matrix(state[0], state[1]) @ self._frames[f"{side}_sole"][1]
+        poses = [_compose(state[0], state[1], self._frames[f"{side}_sole"][1])
                  for side, state in zip(("l", "r"), soles, strict=True)]
         forces = [[0.0] * 4, [0.0] * 4]
         sums = [[0.0] * 6, [0.0] * 6]  # force x y z, torque x y z about the sole origin, world axes
@@ -506,7 +532,7 @@ class HoapSim:
             fx = normal * n[0] + f1 * d1[0] + f2 * d2[0]  # n: on the floor, pointing at the robot
             fy = normal * n[1] + f1 * d1[1] + f2 * d2[1]
             fz = normal * n[2] + f1 * d1[2] + f2 * d2[2]
-            origin = poses[foot][:3, 3]
+            origin = poses[foot][1]
             px, py, pz = contact[6][0] - origin[0], contact[6][1] - origin[1], contact[6][2] - origin[2]
             total = sums[foot]
             total[0] += fx
@@ -516,14 +542,16 @@ class HoapSim:
             total[4] += pz * fx - px * fz
             total[5] += px * fy - py * fx
             forces[foot][site] += normal
+        if noisy and self.config.fsr_noise_std > 0:  # one draw for both feet, l then r
+            white = self.rng.normal(0.0, self.config.fsr_noise_std, 8).tolist()
+            forces = [[max(f + n, 0.0) for f, n in zip(forces[foot], white[4 * foot:4 * foot + 4], strict=True)]
+                      for foot in (0, 1)]
         result = {}
         for foot, side in enumerate(("l", "r")):
             fsr = np.array(forces[foot])
-            if noisy and self.config.fsr_noise_std > 0:
-                fsr = np.maximum(fsr + self.rng.normal(0.0, self.config.fsr_noise_std, 4), 0.0)
-            rotation = poses[foot][:3, :3]
-            total = np.array(sums[foot])
-            result[side] = FootContact(fsr, rotation.T @ total[:3], rotation.T @ total[3:])
+            rotation, total = poses[foot][0], sums[foot]
+            result[side] = FootContact(fsr, np.array(_transposed_times(rotation, total[:3])),
+                                       np.array(_transposed_times(rotation, total[3:])))
         return result
 
     def contact_cop(self) -> np.ndarray | None:
