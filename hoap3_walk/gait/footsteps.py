@@ -72,7 +72,8 @@ def nominal_step(support_side: str, support: Pose2D, params: GaitParameters, fra
     return Footstep(swing, target)
 
 
-def step_is_displacement(support: Pose2D, swing_side: str, target: Pose2D, width: float) -> bool:
-    """True when the swing foot's target differs from standing beside the support foot."""
+def step_is_displacement(support: Pose2D, swing_side: str, target: Pose2D, width: float,
+                         tolerance: float = 1e-4, yaw_tolerance: float = math.radians(0.1)) -> bool:
+    """True when the swing foot's target differs from standing beside the support foot (m, rad)."""
     beside = support.compose(Pose2D(0.0, side_sign(swing_side) * width, 0.0))
-    return beside.distance(target) > 1e-4 or abs(target.yaw - support.yaw) > math.radians(0.1)
+    return beside.distance(target) > tolerance or abs(target.yaw - support.yaw) > yaw_tolerance

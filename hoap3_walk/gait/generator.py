@@ -45,6 +45,8 @@ from hoap3_walk.sim.robot import stance_angles
 
 OFFSET_RATE = 0.15  # m/s: how fast the applied CoM offset may change
 TILT_RATE = 0.02  # rad/s: how fast the leg-base tilt amplitude may change
+TOGETHER_TOLERANCE = 0.006  # m: feet this close to side by side end a walk without a closing step ...
+TOGETHER_YAW_TOLERANCE = math.radians(2.0)  # ... and this close to parallel (the path follower's own tolerance)
 
 
 def rigid_inverse(transform: np.ndarray) -> np.ndarray:
@@ -300,7 +302,9 @@ class GaitGenerator:
 
     @staticmethod
     def _together(feet: dict[str, Pose2D], width: float) -> bool:
-        return not step_is_displacement(feet["r"], "l", feet["l"], width)
+        # A stance a few millimetres off the nominal one stands just as well: a closing step to fix it
+        # is a whole step (a 5 cm sway over each foot) taken for nothing.
+        return not step_is_displacement(feet["r"], "l", feet["l"], width, TOGETHER_TOLERANCE, TOGETHER_YAW_TOLERANCE)
 
     def _centre(self, side: str, feet: dict[str, Pose2D]) -> np.ndarray:
         centre = foot_centre(side, feet[side])
