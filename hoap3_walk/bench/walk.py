@@ -1,6 +1,10 @@
 """`hoap3-walk bench walk`: headless walking scenarios in pybullet through the core (no ROS).
 
 Reference: a real HOAP-3 LIPM walking configuration (mc-hoap3) walks at about 0.06 m/s.
+
+The fastest stable forward speed is measured twice: as the robot walks (the §IV balance controllers
+on, from the FSRs, as the nodes run them: `max_stable_forward_speed_mps`) and open loop (the gait alone:
+`max_stable_forward_speed_open_loop_mps`). The other scenarios are open loop.
 """
 
 from __future__ import annotations
@@ -9,22 +13,28 @@ import argparse
 import math
 import time
 
+from hoap3_walk.balance.controller import BalanceGains
 from hoap3_walk.gait.generator import GaitGenerator, Phase
 from hoap3_walk.gait.planar import Pose2D
-from hoap3_walk.sim.closed_loop import ClosedLoop, placement_errors
+from hoap3_walk.sim.closed_loop import Balance, ClosedLoop, placement_errors
 from hoap3_walk.sim.robot import HoapSim
 
 REFERENCE_SPEED = 0.06  # m/s, mc-hoap3 LIPM walking (hoap3_facts.md)
 
 
-def walk_scenario(name: str, steps: int, **params: float) -> dict:
-    """Walk `steps` steps with the given gait parameters, then stop; report placement and speed."""
+def walk_scenario(name: str, steps: int, balance: bool = False, **params: float) -> dict:
+    """Walk `steps` steps with the given gait parameters, then stop; report placement and speed.
+
+    With `balance` the §IV controllers (default gains) run in the loop.
+    """
     generator = GaitGenerator()
     width = generator.params.foot_width
     generator.reset(Pose2D(0.0, width / 2, 0.0), Pose2D(0.0, -width / 2, 0.0))
     sim = HoapSim()
     try:
         loop = ClosedLoop(sim, generator)
+        if balance:
+            loop.balance = Balance(BalanceGains())
         loop.start_standing()
         start_pose, start_time = Pose2D.from_matrix(sim.base_pose()), sim.time
         generator.set_parameters(generator.params.with_changes(**params))
@@ -40,7 +50,7 @@ def walk_scenario(name: str, steps: int, **params: float) -> dict:
                 "speed_mps": start_pose.distance(end_pose) / elapsed,
                 "turn_rate_dps": math.degrees(abs(end_pose.yaw - start_pose.yaw)) / elapsed,
                 "foot_placement_rms_m": rms, "foot_placement_max_m": worst,
-                "foot_placement_max_yaw_rad": worst_yaw, "clips": len(record.clips), **params}
+                "foot_placement_max_yaw_rad": worst_yaw, "clips": len(record.clips), "balance": balance, **params}
     finally:
         sim.close()
 
@@ -60,11 +70,13 @@ def run(args: argparse.Namespace) -> dict:
     candidates = [(0.04, 0.8), (0.05, 0.8), (0.04, 0.6), (0.05, 0.7), (0.055, 0.7), (0.05, 0.6),
                   (0.055, 0.6), (0.06, 0.6), (0.05, 0.5), (0.06, 0.5)]
     speed_trials = []
-    for length, duration in sorted(candidates, key=lambda c: c[0] / c[1]):
-        trial = walk_scenario(f"speed_{length / duration:.3f}", long_walk, step_length=length,
-                              step_duration=duration)
-        speed_trials.append(trial)
-    stable = [t for t in speed_trials if not t["fell"] and t["steps"] >= long_walk]
+    for balance in (False, True):
+        for length, duration in sorted(candidates, key=lambda c: c[0] / c[1]):
+            trial = walk_scenario(f"speed_{length / duration:.3f}{'_balance' if balance else ''}", long_walk,
+                                  balance=balance, step_length=length, step_duration=duration)
+            speed_trials.append(trial)
+    stable = [t for t in speed_trials if not t["fell"] and t["steps"] >= long_walk and t["balance"]]
+    stable_open = [t for t in speed_trials if not t["fell"] and t["steps"] >= long_walk and not t["balance"]]
     turn_trials = []
     for duration in (0.8, 0.6, 0.5):
         turn_trials.append(walk_scenario(f"turn_{duration}", long_walk, turn_angle=math.radians(16.0),
@@ -76,6 +88,7 @@ def run(args: argparse.Namespace) -> dict:
         "speed_trials": speed_trials,
         "turn_trials": turn_trials,
         "max_stable_forward_speed_mps": max((t["speed_mps"] for t in stable), default=0.0),
+        "max_stable_forward_speed_open_loop_mps": max((t["speed_mps"] for t in stable_open), default=0.0),
         "max_turn_rate_dps": max((t["turn_rate_dps"] for t in stable_turns), default=0.0),
         "foot_placement_rms_m": max(placements, default=0.0),
         "reference_speed_mps": REFERENCE_SPEED,

@@ -87,7 +87,7 @@ def filmstrip(world, states: list[RobotState], path: str, frames: int = 8, overv
     chosen = [states[round(i * (len(states) - 1) / max(frames - 1, 1))] for i in range(frames)]
     replay = Replay(world)
     try:
-        images = [replay.image(s, distance=1.2, yaw_deg=30.0, pitch_deg=-45.0, width=320, height=260) for s in chosen]
+        images = [replay.image(s, distance=1.3, yaw_deg=30.0, pitch_deg=-65.0, width=320, height=260) for s in chosen]
     finally:
         replay.close()
     columns = min(4, len(images))
