@@ -36,9 +36,13 @@ def walk_scenario(name: str, steps: int, balance: bool = False, **params: float)
         if balance:
             loop.balance = Balance(BalanceGains())
         loop.start_standing()
-        start_pose, start_time = Pose2D.from_matrix(sim.base_pose()), sim.time
         generator.set_parameters(generator.params.with_changes(**params))
-        record = loop.run(steps * generator.params.step_duration + 5.0, until=lambda: generator.steps_taken >= steps)
+        # the speed is the walk's, after the start phase and the first two steps have brought it up to pace
+        record = loop.run(2 * generator.params.step_duration + 5.0, until=lambda: generator.steps_taken >= 2)
+        start_pose, start_time = Pose2D.from_matrix(sim.base_pose()), sim.time
+        if not record.fell:
+            record = loop.run(steps * generator.params.step_duration + 5.0,
+                              until=lambda: generator.steps_taken >= steps + 2)
         end_pose, end_time = Pose2D.from_matrix(sim.base_pose()), sim.time
         if not record.fell:
             generator.request_stop()
@@ -68,7 +72,7 @@ def run(args: argparse.Namespace) -> dict:
                  walk_scenario("arc", steps, step_length=0.03, turn_angle=math.radians(10.0))]
     long_walk = 8 if args.quick else 30
     candidates = [(0.04, 0.8), (0.05, 0.8), (0.04, 0.6), (0.05, 0.7), (0.055, 0.7), (0.05, 0.6),
-                  (0.055, 0.6), (0.06, 0.6), (0.05, 0.5), (0.06, 0.5)]
+                  (0.055, 0.6), (0.06, 0.6), (0.05, 0.5), (0.06, 0.55), (0.06, 0.5)]
     speed_trials = []
     for balance in (False, True):
         for length, duration in sorted(candidates, key=lambda c: c[0] / c[1]):
