@@ -175,5 +175,47 @@ def test_parameters_in_range_are_taken(graph):
     assert set_parameter(node, "lookahead_steps", 2).successful
 
 
-# The walking tests (a short plan reached; a plan replaced mid-walk; an empty plan stops) are not on main yet:
-# in the full graph the robot still falls after a few footsteps (issue 6 note).
+def test_walks_a_short_plan_with_a_turn_and_reports_reached(graph):
+    graph.stand_up()
+    processes, node, watcher, publisher = graph.processes, graph.node, graph.watcher, graph.publisher
+    points, yaw = ahead(watcher, (0.0, 0.0), (0.2, 0.0), (0.3, 0.1))
+    publisher.publish(plan_message(node, points, yaw + math.pi / 4))
+    assert wait_state(watcher, "walking", 20), watcher.status()
+    assert wait_state(watcher, "reached", 150), (watcher.status(), processes[3].output[-2000:])
+    status = watcher.status()
+    assert float(status["goal_distance"]) < 0.05
+    assert abs(float(status["heading_error"])) < math.radians(10)
+    assert watcher.lowest > 0.15, "the robot fell"
+    # the tracked base_link is near the goal too (it stands over the midpoint of the feet)
+    pose = watcher.pose
+    assert math.hypot(pose.x - points[-1][0], pose.y - points[-1][1]) < 0.05
+    assert abs(math.remainder(pose.yaw - (yaw + math.pi / 4), 2 * math.pi)) < math.radians(10)
+
+
+def test_a_plan_replaced_mid_walk_and_an_empty_plan_that_stops(graph):
+    graph.stand_up()
+    processes, node, watcher, publisher = graph.processes, graph.node, graph.watcher, graph.publisher
+    points, yaw = ahead(watcher, (0.0, 0.0), (1.0, 0.0))
+    publisher.publish(plan_message(node, points, yaw))
+    start = watcher.steps()
+    assert wait_until(lambda: watcher.steps() >= start + 3, 60), watcher.status()
+    # a new plan from where the robot is now, to its left: it replaces the straight one
+    new_points, _ = ahead(watcher, (0.0, 0.0), (0.12, 0.0), (0.2, 0.06))
+    publisher.publish(plan_message(node, new_points))  # no goal heading: the path's last one
+    assert wait_state(watcher, "reached", 120), watcher.status()
+    pose = watcher.pose
+    assert math.hypot(pose.x - new_points[-1][0], pose.y - new_points[-1][1]) < 0.05
+    assert float(watcher.status()["progress"]) < 0.3  # on the new plan, not the 1 m one
+    # walk again, then an empty plan stops within two steps and the gait stands
+    points, yaw = ahead(watcher, (0.0, 0.0), (1.0, 0.0))
+    publisher.publish(plan_message(node, points, yaw))
+    start = watcher.steps()
+    assert wait_until(lambda: watcher.steps() >= start + 2, 60)
+    stopped_at = watcher.steps()
+    publisher.publish(plan_message(node, []))
+    assert wait_state(watcher, "idle", 20)
+    assert wait_until(lambda: watcher.phase() == "standing", 30)
+    assert watcher.steps() - stopped_at <= 2
+    assert "empty" in watcher.status()["reason"]
+    assert watcher.lowest > 0.15, "the robot fell"
+    assert all(p.process.poll() is None for p in processes)
