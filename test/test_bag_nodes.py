@@ -1,29 +1,47 @@
 """recorder and player over real DDS: counts, rosbags, QoS, /tf, SIGINT/SIGTERM/SIGKILL, bad files.
 
-The recorder and the player run as their own processes (as `ros2 run` starts them); the publishers and
-subscribers of the graph are in the test process. Recordings are a few seconds long: the issue's 20 s
-walk recording (and its 10 s SIGKILL) are the same assertions on the walking graph, pending that graph.
+The recorder and the player run as their own processes (as `ros2 run` starts them). The short tests
+(a few seconds each) publish and listen in the test process. The walk tests record the walking graph
+(robot_sim, interpolator, gait_generator and balance_controller, each its own process, on sim time)
+while this process drives it with cmd_vel at 0.05 m/s for 20 s of simulated time: every message of
+every topic published in a window well inside the recording is in the file, the file reads back whole
+with rosbags, the periodic streams have no gaps, and a second recorder killed (SIGKILL) after 10 s of
+walking leaves the first 9 s readable.
 """
 
 import functools
+import itertools
 import math
 import signal
 import subprocess
 import sys
 import threading
 import time
+from collections import Counter
 from pathlib import Path
+from types import SimpleNamespace
+from typing import NamedTuple
 
 import pytest
 import rclpy
-from geometry_msgs.msg import PoseStamped
+from conftest import NodeProcess, wait_until
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped, PoseStamped, Twist, Vector3Stamped, WrenchStamped
+from mcap.reader import make_reader
+from rcl_interfaces.msg import Log, ParameterEvent
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
-from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64, Float64MultiArray, Header, String
+from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from hoap3_walk.bag.reader import BagReader
 from hoap3_walk.bag.tf import decode_tf_message
@@ -166,29 +184,50 @@ def test_recorder_records_every_message_published(recording):
     assert "Traceback" not in err
 
 
-def test_recording_is_a_rosbag2_file_that_rosbags_reads_whole(recording):
-    path, graph, _ = recording
+def check_rosbag2_file(path: Path) -> BagReader:
+    """A finished recording as `ros2 bag info/play` need it: profile, schemas, encodings, QoS and metadata."""
     reader = BagReader(path)
-    assert reader.profile == "ros2"
+    assert not reader.truncated and reader.profile == "ros2"
     meta = reader.rosbag2_metadata
     assert meta is not None and meta["version"] == 9 and meta["message_count"] == reader.message_count
+    with path.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert {c.topic for c in summary.channels.values()} == set(reader.topics)
+    for channel in summary.channels.values():
+        schema = summary.schemas[channel.schema_id]
+        assert channel.message_encoding == "cdr" and schema.encoding == "ros2msg", channel.topic
+        assert schema.name == reader.topics[channel.topic].type and schema.data, channel.topic
+        assert channel.metadata.get("offered_qos_profiles"), channel.topic
+    for topic, info in reader.topics.items():
+        assert info.qos, topic
+        if topic not in ("/tf", "/tf_static"):  # written by the recorder itself, not discovered
+            assert info.type_hash.startswith("RIHS01_"), topic
     description = reader.topics["/robot_description"].qos
     assert description and all(q.durability == "transient_local" for q in description)
     assert reader.topics["/tf_static"].qos[0].durability == "transient_local"
     assert reader.topics["/tf_static"].qos[0].depth == 1
-    assert reader.topics["/chatter"].type_hash.startswith("RIHS01_")
+    return reader
+
+
+def read_with_rosbags(path: Path) -> dict[str, list]:
+    """Every message of a finished file deserialized by rosbags (an independent reader): topic -> messages."""
     typestore = get_typestore(Stores.ROS2_JAZZY)
-    count = 0
-    texts = []
+    messages: dict[str, list] = {}
     with AnyReader([path], default_typestore=typestore) as bag:
-        assert {c.topic for c in bag.connections} >= {*TOPICS, "/robot_description", "/tf", "/tf_static"}
+        for connection in bag.connections:
+            messages.setdefault(connection.topic, [])
         for connection, _, raw in bag.messages():
-            message = bag.deserialize(raw, connection.msgtype)
-            count += 1
-            if connection.topic == "/chatter":
-                texts.append(message.data)
-    assert count == reader.message_count
-    assert texts == [m.data for _, m in graph.sent["/chatter"]]
+            messages[connection.topic].append(bag.deserialize(raw, connection.msgtype))
+    return messages
+
+
+def test_recording_is_a_rosbag2_file_that_rosbags_reads_whole(recording):
+    path, graph, _ = recording
+    reader = check_rosbag2_file(path)
+    messages = read_with_rosbags(path)
+    assert set(messages) >= {*TOPICS, "/robot_description", "/tf", "/tf_static"}
+    assert sum(len(m) for m in messages.values()) == reader.message_count
+    assert [m.data for m in messages["/chatter"]] == [m.data for _, m in graph.sent["/chatter"]]
 
 
 def test_recording_has_tf_from_joint_states_and_the_tracked_pose(recording):
@@ -391,8 +430,6 @@ def test_recorder_write_errors_are_one_clear_message_and_status_1(tmp_path, outp
 def corrupt_copy(source: Path, target: Path) -> Path:
     data = bytearray(source.read_bytes())
     with source.open("rb") as stream:
-        from mcap.reader import make_reader
-
         chunk = make_reader(stream).get_summary().chunk_indexes[0]
     data[chunk.chunk_start_offset + chunk.chunk_length // 2] ^= 0x5A
     target.write_bytes(bytes(data))
@@ -460,7 +497,344 @@ def test_play_of_a_killed_recording_needs_allow_truncated(recording, tmp_path):
     assert status == 1 and "truncated" in err and "Traceback" not in err
 
 
-@pytest.mark.skip(reason="pending: the walking graph (robot_sim, interpolator, gait_generator, ...) does not exist "
-                  "yet; the same assertions as above on a 20 s walk and a SIGKILL after 10 s")
-def test_record_a_20_s_walk():
-    raise NotImplementedError
+# --- the walking graph recorded -------------------------------------------------------------------------------
+#
+# What "published" means in a live graph. The recorder cannot be subscribed before robot_sim publishes (it
+# finds topics by their publishers), so the counts are compared in a window of simulated time well inside
+# the recording, [1 s, 20 s) of the walk, by each message's own time: its DDS source timestamp, set by the
+# publisher and the same in every reader (the recorder writes it as the publish time); the window's ends
+# are the source times of the /clock messages of those simulated times. Unlike header stamps, that covers
+# foot_pressure, balance/tilt, cmd_vel and /rosout too. Every publisher numbers its messages (the DDS
+# publication sequence number, which the recorder writes in the MCAP sequence field): what it sent in the
+# window is every number from the first to the last that the recorder or this process's own subscriptions
+# (the witness) got in it, so a message that both missed still counts as published. robot_sim's schedule
+# gives an independent count of its streams (PERIODS_NS).
+
+WALK_SPEED = 0.05  # m/s forward, the slow walk of the paper's Fig. 5
+WALK_SECONDS = 20.0  # s of simulated time walked while recording
+KILL_AFTER = 10.0  # s of walking, then the second recorder is killed
+KEPT_AFTER_KILL = 9.0  # s of walking that the killed recorder's file must still have
+WINDOW = (1.0, WALK_SECONDS)  # s after the walk's start: the counts are compared in here
+# robot_sim's pacing (the lockstep graph goes slower still when the machine cannot keep up). At 1.0, with two
+# recorders and the witness besides the graph on two shared cores, the robot fell in 3 of 6 runs (in closed
+# loop, after 2 to 5 steps, no tick held); recording at half speed is what is tested here, realtime is
+# measured by `hoap3-walk bench record`.
+REALTIME_FACTOR = 0.5
+# Every topic of the walking graph and this test's cmd_vel, with its type.
+WALK_TOPICS = {
+    "/clock": Clock, "/joint_states": JointState, "/imu/data_raw": Imu, "/foot_pressure": Float64MultiArray,
+    "/l_foot/wrench": WrenchStamped, "/r_foot/wrench": WrenchStamped, "/tracking/robot_pose": PoseStamped,
+    "/tracking/obstacles": MarkerArray, "/robot_description": String, "/robot_sim/status": DiagnosticArray,
+    "/robot_sim/resets": Header, "/joint_commands": JointTrajectory, "/data_log": Float64MultiArray,
+    "/interpolator/status": DiagnosticArray, "/joint_targets": JointTrajectory, "/gait/state": DiagnosticArray,
+    "/gait/footprints": MarkerArray, "/cop": PointStamped, "/cop/reference": PointStamped,
+    "/balance/com_offset": Vector3Stamped, "/balance/tilt": Float64, "/cmd_vel": Twist, "/rosout": Log,
+    "/parameter_events": ParameterEvent}
+LATCHED_TOPICS = ("/robot_description", "/tracking/obstacles")  # published once, at robot_sim's start
+PER_NODE_TOPICS = {"/rosout": "name", "/parameter_events": "node"}  # one publisher per node: the field names it
+SPORADIC_TOPICS = (*PER_NODE_TOPICS, "/robot_sim/resets")  # the others have messages from the start on
+# robot_sim's streams at its default rates (ns of simulated time between two stamps)
+PERIODS_NS = {"/clock": 5_000_000, "/joint_states": 10_000_000, "/imu/data_raw": 10_000_000,
+              "/l_foot/wrench": 10_000_000, "/r_foot/wrench": 10_000_000, "/tracking/robot_pose": 10_000_000}
+TICK_NS = 1_000_000  # one joint_commands point per 1 ms tick
+
+
+class Seen(NamedTuple):
+    """One message as a reader got it: publisher key, DDS publication sequence number, source time (ns), bytes."""
+
+    key: str
+    sequence: int
+    time: int
+    data: bytes
+
+
+def stamp_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def publisher_key(topic: str, data: bytes) -> str:
+    """"" for a topic with one publisher; the node named in the message on /rosout and /parameter_events."""
+    field = PER_NODE_TOPICS.get(topic)
+    return "" if field is None else str(getattr(deserialize_message(data, WALK_TOPICS[topic]), field))
+
+
+class WalkWitness:
+    """This process's own raw subscriptions to every topic of the walking graph, and the cmd_vel driver.
+
+    Reliable, 1000-message queues (transient local for the latched topics), subscribed before the graph
+    starts. Each message is kept with its DDS publication sequence number and source timestamp: the
+    publisher's numbering and time, the same whichever reader got it.
+    """
+
+    def __init__(self, context) -> None:
+        self.node = rclpy.create_node("bag_walk_witness", context=context,
+                                      parameter_overrides=[Parameter("use_sim_time", value=True)])
+        self.lock = threading.Lock()
+        self.got: dict[str, list[tuple[int, int, bytes]]] = {t: [] for t in WALK_TOPICS}
+        for topic, cls in WALK_TOPICS.items():
+            durability = DurabilityPolicy.TRANSIENT_LOCAL if topic in LATCHED_TOPICS else DurabilityPolicy.VOLATILE
+            qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+            self.node.create_subscription(cls, topic, functools.partial(self._keep, topic), qos, raw=True)
+        self.twist = Twist()
+        self.cmd_vel = self.node.create_publisher(Twist, "cmd_vel", 10)
+        self.node.create_timer(0.05, lambda: self.cmd_vel.publish(self.twist))  # 20 Hz of simulated time
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        threading.Thread(target=self.executor.spin, daemon=True).start()
+
+    def _keep(self, topic: str, data: bytes, info: dict) -> None:
+        with self.lock:
+            self.got[topic].append((info["publication_sequence_number"], info["source_timestamp"], data))
+
+    def now(self) -> float:
+        return self.node.get_clock().now().nanoseconds * 1e-9
+
+    def forward(self, speed: float) -> None:
+        twist = Twist()
+        twist.linear.x = speed
+        self.twist = twist
+
+    def raw(self, topic: str) -> list[tuple[int, int, bytes]]:
+        with self.lock:
+            return list(self.got[topic])
+
+    def seen(self, topic: str) -> list[Seen]:
+        return [Seen(publisher_key(topic, data), sequence, time, data) for sequence, time, data in self.raw(topic)]
+
+    def gait_state(self) -> dict[str, str]:
+        """The latest gait/state of gait_generator."""
+        with self.lock:
+            last = self.got["/gait/state"][-1][2] if self.got["/gait/state"] else None
+        if last is None:
+            return {}
+        message = deserialize_message(last, DiagnosticArray)
+        return {kv.key: kv.value for kv in message.status[0].values} if message.status else {}
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def recorded_seen(path: Path) -> dict[str, list[Seen]]:
+    """What a finished file holds, per topic, with the MCAP sequence field (the DDS publication sequence number)."""
+    found: dict[str, list[Seen]] = {}
+    with path.open("rb") as stream:
+        reader = make_reader(stream)
+        for channel in reader.get_summary().channels.values():
+            found.setdefault(channel.topic, [])
+        for _, channel, message in reader.iter_messages(log_time_order=True):
+            data = bytes(message.data)
+            found[channel.topic].append(Seen(publisher_key(channel.topic, data), message.sequence,
+                                             message.publish_time, data))
+    return found
+
+
+def in_window(messages, window: tuple[int, int]) -> list:
+    return [m for m in messages if window[0] <= m.time < window[1]]
+
+
+def published(messages: list[Seen]) -> set[tuple[str, int]]:
+    """(publisher, sequence number) of every message the publishers sent from the first to the last one seen."""
+    numbers: dict[str, list[int]] = {}
+    for m in messages:
+        numbers.setdefault(m.key, []).append(m.sequence)
+    return {(key, n) for key, seen in numbers.items() for n in range(min(seen), max(seen) + 1)}
+
+
+def clock_source_time(witness: WalkWitness, sim_time: float) -> int:
+    """The source time (ns, wall clock) of the first /clock message at or after `sim_time` (s)."""
+    for _, time_ns, data in witness.raw("/clock"):
+        if stamp_ns(deserialize_message(data, Clock).clock) >= round(sim_time * 1e9):
+            return time_ns
+    pytest.fail(f"no /clock at {sim_time:.3f} s of simulated time")
+
+
+def last_clock(witness: WalkWitness) -> float:
+    """The simulated time (s) in the last /clock message the witness got."""
+    raw = witness.raw("/clock")
+    return stamp_ns(deserialize_message(raw[-1][2], Clock).clock) * 1e-9 if raw else 0.0
+
+
+def file_counts_in(path: Path, window: tuple[int, int]) -> Counter:
+    """Messages per topic with a publish time in `window` in a file being written (its flushed part)."""
+    try:
+        reader = BagReader(path, allow_truncated=True)
+        return Counter(m.topic for m in reader.messages() if window[0] <= m.publish_time < window[1])
+    except Exception:  # caught between two writes
+        return Counter()
+
+
+@pytest.fixture(scope="module")
+def walk(context, tmp_path_factory):
+    """The walking graph recorded for a 20 s walk (SIGINT at the end), and a second recorder killed after 10 s."""
+    folder = tmp_path_factory.mktemp("walk")
+    complete, killed = folder / "walk.mcap", folder / "killed.mcap"
+    witness = WalkWitness(context)  # before the graph: it hears every topic from its first matched message
+    processes = {
+        "robot_sim": NodeProcess("robot_sim", "world_file:=none", f"realtime_factor:={REALTIME_FACTOR}"),
+        **{name: NodeProcess(name, "use_sim_time:=true")
+           for name in ("interpolator", "gait_generator", "balance_controller")},
+        # queue_depth: the default 100 lost /clock messages (200 Hz: half a second of lag) on this 2-core machine
+        "recorder": NodeProcess("recorder", f"output:={complete}", "discovery_period:=0.1", "queue_depth:=1000"),
+        # without /tf (less work for two cores); the flush period is the default, said here
+        "recorder_killed": NodeProcess("recorder", f"output:={killed}", "discovery_period:=0.1", "queue_depth:=1000",
+                                       "flush_period:=0.5", "tf:=false",
+                                       args=("--ros-args", "-r", "__node:=recorder_killed"))}
+    graph = ("robot_sim", "interpolator", "gait_generator", "balance_controller")
+
+    def recording_everything() -> bool:
+        """Both recorders subscribe to every topic, and their files have the streams (DDS matched them)."""
+        subscribed = all({"recorder", "recorder_killed"} <= {s.node_name for s in
+                                                              witness.node.get_subscriptions_info_by_topic(topic)}
+                         for topic in WALK_TOPICS)
+        return subscribed and all(all(counts.get(t, 0) > 0 for t in WALK_TOPICS if t not in SPORADIC_TOPICS)
+                                  for counts in (recorded_counts(complete), recorded_counts(killed)))
+
+    def report() -> str:
+        return f"state {witness.gait_state()}\n" + "\n".join(f"--- {n}\n{p.output[-1500:]}" for n, p in
+                                                            processes.items())
+
+    try:
+        assert wait_until(lambda: witness.gait_state().get("phase") == "standing"
+                          and witness.gait_state().get("balance") == "closed loop" and recording_everything(),
+                          180, period=0.2), report()
+        graph_topics = {name for name, _ in witness.node.get_topic_names_and_types()  # with a publisher
+                        if witness.node.get_publishers_info_by_topic(name)}
+        steps_before = int(witness.gait_state().get("steps", "0"))
+        walk_start = witness.now()
+        witness.forward(WALK_SPEED)
+
+        def walked(seconds: float) -> bool:
+            return witness.now() >= walk_start + seconds or witness.gait_state().get("phase") == "fallen"
+
+        assert wait_until(lambda: walked(KILL_AFTER), 10 * KILL_AFTER), report()
+        killed_at = witness.now()
+        processes["recorder_killed"].process.kill()
+        processes["recorder_killed"].process.wait(10)
+        assert wait_until(lambda: walked(WALK_SECONDS), 10 * (WALK_SECONDS - KILL_AFTER)), report()
+        state = witness.gait_state()
+        assert state.get("phase") != "fallen", f"the robot fell: {report()}"
+        clocks = [p.node_name for p in witness.node.get_publishers_info_by_topic("/clock")]
+        assert clocks == ["robot_sim"], f"another graph on this ROS domain? /clock from {clocks}"
+        steps = int(state.get("steps", "0")) - steps_before
+        # the raw /clock subscription may be a message behind the node's clock
+        assert wait_until(lambda: last_clock(witness) >= walk_start + WINDOW[1], 30)
+        window = tuple(clock_source_time(witness, walk_start + t) for t in WINDOW)
+        # The graph stops first (SIGINT), then the recorder once it wrote all that the witness got in the window.
+        for name in graph:  # once: a second SIGINT would interrupt their shutdown
+            processes[name].process.send_signal(signal.SIGINT)
+        for name in graph:
+            processes[name].process.wait(15)
+        witnessed = Counter({t: len(in_window(witness.seen(t), window)) for t in WALK_TOPICS})
+        wait_until(lambda: file_counts_in(complete, window) >= witnessed, 30, period=0.5)
+        status = processes["recorder"].stop(timeout=30)
+        assert status == 0, processes["recorder"].output
+    finally:
+        witness.close()
+        for process in processes.values():
+            process.stop()
+    return SimpleNamespace(path=complete, killed=killed, witness=witness, window=window, walk_start=walk_start,
+                           killed_at=killed_at, steps=steps, graph_topics=graph_topics,
+                           recorder_output=processes["recorder"].output)
+
+
+@pytest.fixture(scope="module")
+def walk_messages(walk):
+    """The complete walk recording deserialized by rosbags, topic -> messages in log-time order."""
+    return read_with_rosbags(walk.path)
+
+
+@pytest.mark.slow
+def test_a_20_s_walk_is_recorded_whole_every_message_published_in_a_window_is_in_the_file(walk):
+    assert walk.steps >= 10, f"{walk.steps} steps in {WALK_SECONDS} s of walking"
+    # every topic of the graph is known here (a new one must be added to WALK_TOPICS), and recorded
+    unknown = {t for t in walk.graph_topics if not topic_or_service_is_hidden(t)} - set(WALK_TOPICS)
+    assert not unknown, f"topics of the graph this test does not know: {unknown}"
+    recorded = recorded_seen(walk.path)
+    assert set(recorded) == {*WALK_TOPICS, "/tf", "/tf_static"}
+    counted = {}
+    for topic in WALK_TOPICS:
+        mine, theirs = recorded[topic], walk.witness.seen(topic)
+        if topic in LATCHED_TOPICS:  # once, before the recorder existed: transient local brought it
+            assert [m.data for m in mine] == [m.data for m in theirs] and len(mine) == 1, topic
+            continue
+        window_mine, window_theirs = in_window(mine, walk.window), in_window(theirs, walk.window)
+        sent = published(window_mine + window_theirs)
+        missed = sorted(sent - {(m.key, m.sequence) for m in window_mine})
+        assert not missed, f"{topic}: {len(missed)} of {len(sent)} messages published in the window not recorded"
+        assert sorted(window_theirs) == sorted(window_mine), f"{topic}: the witness got other messages"
+        assert len(window_mine) == len(sent), topic  # no message twice
+        if window_mine:  # the window is inside the recording: the recorder had the topic before it began
+            assert mine[0].time < walk.window[0], topic
+        counted[topic] = len(sent)
+        # and nothing is missing anywhere in the file: each publisher's numbers have no gap
+        assert published(mine) == {(m.key, m.sequence) for m in mine}, f"{topic}: a gap in the file"
+    seconds = WINDOW[1] - WINDOW[0]
+    for topic, period in PERIODS_NS.items():  # robot_sim's schedule says how many there were
+        assert abs(counted[topic] - seconds * 1e9 / period) <= 1, (topic, counted[topic])
+    for topic in ("/foot_pressure", "/joint_commands", "/joint_targets", "/gait/state", "/cop", "/cop/reference",
+                  "/balance/com_offset", "/balance/tilt", "/data_log"):
+        assert counted[topic] >= 0.95 * 100 * seconds, (topic, counted[topic])  # 100 Hz streams
+    assert counted["/cmd_vel"] >= 0.95 * 20 * seconds
+    assert "Traceback" not in walk.recorder_output
+
+
+@pytest.mark.slow
+def test_the_walk_recording_reads_back_whole_with_rosbags_and_its_streams_have_no_gaps(walk, walk_messages):
+    reader = check_rosbag2_file(walk.path)
+    assert sum(len(m) for m in walk_messages.values()) == reader.message_count
+    for topic in WALK_TOPICS:
+        assert reader.topics[topic].type == WALK_TOPICS[topic].__module__.split(".")[0] + "/msg/" + \
+            WALK_TOPICS[topic].__name__, topic
+        if topic not in LATCHED_TOPICS and topic not in PER_NODE_TOPICS:
+            assert all(q.reliability == "reliable" and q.durability == "volatile" for q in reader.topics[topic].qos)
+    assert reader.topics["/tracking/obstacles"].qos[0].durability == "transient_local"
+    for topic, period in PERIODS_NS.items():
+        stamps = [stamp_ns(m.clock if topic == "/clock" else m.header.stamp) for m in walk_messages[topic]]
+        steps = {b - a for a, b in itertools.pairwise(stamps)}
+        assert len(stamps) > 2000 and all(abs(s - period) <= 1000 for s in steps), (topic, sorted(steps)[:5])
+    # joint_commands: each batch starts where the one before ended, but where the interpolator counted an
+    # underrun (its clock passed its last tick: it plans on from the clock, a jump forward); never an overlap.
+    # While walking, robot_sim applied a command on every tick (it held none): the stream was whole.
+    batches = walk_messages["/joint_commands"]
+    assert len(batches) > 1000
+    assert all(stamp_ns(p.time_from_start) == (j + 1) * TICK_NS for b in batches for j, p in enumerate(b.points))
+    gaps = [stamp_ns(a.header.stamp) - stamp_ns(b.header.stamp) - len(b.points) * TICK_NS
+            for b, a in itertools.pairwise(batches)]
+    assert min(gaps) >= 0, "joint_commands batches overlap"
+    status = {kv.key: kv.value for kv in walk_messages["/interpolator/status"][-1].status[0].values}
+    assert sum(gap > 0 for gap in gaps) <= int(status["underruns"]), (sorted(gaps)[-5:], status)
+    walking = (round(walk.walk_start * 1e9), round((walk.walk_start + WALK_SECONDS) * 1e9))
+    held = [int(kv.value) for m in walk_messages["/robot_sim/status"] for kv in m.status[0].values
+            if kv.key == "ticks_held" and walking[0] <= stamp_ns(m.header.stamp) <= walking[1]]
+    assert len(held) >= WALK_SECONDS - 1 and len(set(held)) == 1, f"robot_sim held ticks while walking: {held}"
+    # /tf: one message per joint_states (the joints) and per tracked pose (odom -> base_link)
+    assert len(walk_messages["/tf"]) == len(walk_messages["/joint_states"]) + len(walk_messages["/tracking/robot_pose"])
+    assert walk_messages["/tf_static"]
+    phases = {kv.value for m in walk_messages["/gait/state"] for kv in m.status[0].values if kv.key == "phase"}
+    assert "fallen" not in phases and {"standing"} < phases, phases
+
+
+@pytest.mark.slow
+def test_a_recorder_killed_after_10_s_of_walking_leaves_the_first_9_s(walk):
+    assert walk.killed_at - walk.walk_start >= KILL_AFTER
+    with pytest.raises(Exception, match="truncated"):
+        BagReader(walk.killed)
+    reader = BagReader(walk.killed, allow_truncated=True)
+    kept = (clock_source_time(walk.witness, walk.walk_start), clock_source_time(walk.witness,
+                                                                               walk.walk_start + KEPT_AFTER_KILL))
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    file = {t: [] for t in reader.topics}
+    for m in reader.messages():
+        typestore.deserialize_cdr(m.data, m.type)  # every message it kept is whole
+        file[m.topic].append(Seen(publisher_key(m.topic, m.data), 0, m.publish_time, m.data))
+    assert set(file) == set(WALK_TOPICS)  # tf:=false
+    for topic in WALK_TOPICS:
+        if topic in LATCHED_TOPICS:
+            assert len(file[topic]) == 1, topic
+            continue
+        want = sorted((m.key, m.time, m.data) for m in in_window(walk.witness.seen(topic), kept))
+        got = sorted((m.key, m.time, m.data) for m in in_window(file[topic], kept))
+        assert got == want, f"{topic}: {len(got)} of the {len(want)} messages of the first {KEPT_AFTER_KILL} s"
+    clocks = [typestore.deserialize_cdr(m.data, "rosgraph_msgs/msg/Clock").clock for m in file["/clock"]]
+    assert stamp_ns(clocks[-1]) >= round((walk.walk_start + KEPT_AFTER_KILL) * 1e9)
