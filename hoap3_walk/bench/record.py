@@ -249,9 +249,10 @@ def publisher_key(topic: str, data: bytes) -> str:
 class Witness:
     """The bench's own raw subscriptions to every topic of the graph: who sent each message, its number and time.
 
-    Topics are found as the recorder finds them (every `discover()`), with the same QoS request (reliable when
-    every publisher is, transient local when every publisher is) and a deep queue. Each message is kept as
-    (publisher key, DDS publication sequence number, DDS source timestamp in ns).
+    Topics are found as the recorder finds them (`discover()`, called from a timer of the node: subscriptions
+    made in another thread while the executor spins may never be waited on), with the same QoS request
+    (reliable when every publisher is, transient local when every publisher is) and a deep queue. Each message
+    is kept as (publisher key, DDS publication sequence number, DDS source timestamp in ns).
     """
 
     def __init__(self, node: Any) -> None:
@@ -279,12 +280,15 @@ class Witness:
             with self.lock:
                 self.seen[name] = []
             qos = request_qos([to_core_qos(p.qos_profile) for p in publishers], WITNESS_DEPTH)
-            self._subscriptions[name] = self.node.create_subscription(
+            subscription = self.node.create_subscription(
                 message_class(types[0]), name, functools.partial(self._keep, name), qos, raw=True)
+            with self.lock:
+                self._subscriptions[name] = subscription
 
     def topics(self) -> set[str]:
         """The topics subscribed to."""
-        return set(self._subscriptions)
+        with self.lock:
+            return set(self._subscriptions)
 
     def _keep(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         entry = (publisher_key(topic, data), int(info.get("publication_sequence_number") or 0),
@@ -399,12 +403,10 @@ class _Process:
             return ""
 
 
-def _parameter(node: Any, target: str, name: str, timeout: float = 10.0) -> Any:
-    """The value of parameter `name` of node `target` (None if it does not answer within `timeout` s)."""
+def _parameter(client: Any, name: str, timeout: float = 10.0) -> Any:
+    """The value of parameter `name` through an AsyncParameterClient (None if no answer within `timeout` s)."""
     from rclpy.parameter import parameter_value_to_python
-    from rclpy.parameter_client import AsyncParameterClient
 
-    client = AsyncParameterClient(node, target)
     if not client.wait_for_services(timeout_sec=timeout):
         return None
     future = client.get_parameters([name])
@@ -449,8 +451,11 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Twist
+    from rclpy.clock import Clock as RclpyClock
+    from rclpy.clock import ClockType
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
 
     from hoap3_walk.bag.reader import BagReader
     from hoap3_walk.supervisor.graph import executables_directory
@@ -482,6 +487,9 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
     node.create_timer(0.05, lambda: cmd_vel.publish(twist))  # 20 Hz of simulated time, as teleop sends
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
+    # every entity is made before the executor spins, or in its thread (the witness's timer)
+    node.create_timer(0.2, witness.discover, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
+    recorder_parameters = AsyncParameterClient(node, "recorder")
     threading.Thread(target=executor.spin, daemon=True).start()
 
     def now() -> float:
@@ -506,7 +514,6 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
         def ready() -> bool:
             # Standing in closed loop; the witness and the recorder subscribe to every topic, and the file has a
             # message of every topic the witness heard (but the per-node ones): DDS matched them.
-            witness.discover()
             unheard = {n for n, _ in node.get_topic_names_and_types()} - witness.topics()
             if any(node.get_publishers_info_by_topic(t) for t in unheard):
                 return False
@@ -520,7 +527,7 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
 
         _wait(ready, 180.0, "the robot standing in closed loop with every topic recorded", processes, 0.2)
         _check_alone(node, ours)
-        depth = _parameter(node, "recorder", "queue_depth")
+        depth = _parameter(recorder_parameters, "queue_depth")
         cpu0 = {p.name: p.cpu() for p in processes}
         own0, wall0, start_ns = time.process_time(), time.monotonic(), time.time_ns()
         twist.linear.x = WALK_SPEED
@@ -530,6 +537,8 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
         cpu1 = {p.name: p.cpu() for p in processes}
         steps, fell = state["steps"], state["fell"]
         _check_alone(node, ours)
+        after = now()  # a little more: the recording has robot_sim's clock past the window's end
+        _wait(lambda: now() >= after + 0.1, 60.0, "the clock to pass the end of the walk", processes)
         twist.linear.x = 0.0
         for process in processes[:-1]:  # the graph first: the recorder gets everything it sent
             process.interrupt()
