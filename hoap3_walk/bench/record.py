@@ -3,11 +3,13 @@
 `"graph": "walking"` (the default): the real walking graph, every node its own process started as
 `ros2 run` starts it: robot_sim (empty floor, `realtime_factor` 1 unless `--record-realtime-factor`),
 interpolator, gait_generator and balance_controller on simulated time, and the recorder (every topic,
-/tf from joint_states). This process publishes cmd_vel at 20 Hz of simulated time, as teleop does, and
-listens to every topic of the graph itself (the witness: raw subscriptions with the recorder's QoS
-request and 1000-message queues). Once the robot stands in closed loop and the recorder subscribes to
-every topic, it walks forward at 0.05 m/s for `duration` s of simulated time (60, quick 3); then the
-graph nodes are stopped with SIGINT, the recorder too once its file stops growing, and the file is read.
+/tf from joint_states; its own `queue_depth` unless `--record-queue-depth`), on a ROS domain of its own
+unless ROS_DOMAIN_ID is set (any other node there is refused). This process publishes cmd_vel at 20 Hz
+of simulated time, as teleop does, and listens to every topic of the graph itself (the witness: raw
+subscriptions with the recorder's QoS request and 1000-message queues). Once the robot stands in closed
+loop and the recorder's file has every topic, it walks forward at 0.05 m/s for `duration` s of
+simulated time (60, quick 3); then the graph nodes are stopped with SIGINT, the recorder too once its
+file and the witness stop growing, and the file is read.
 
 What was published: a message's own time is its DDS source timestamp (set once by the publisher, the
 same for every reader; the recorder writes it as the MCAP publish time), and the window is the
@@ -20,8 +22,10 @@ by the node named in them. Figures: per topic `published`, `recorded` (both in t
 missing between a publisher's first and last message anywhere in the file); `lost` (sum of published
 - recorded), `witness_missed`, `bytes_per_s` (file size over the recording's span of log times),
 `recorder_cpu_fraction` and `node_cpu_fraction` (user + system CPU time from /proc/<pid>/stat over the
-walk, in cores), `realtime_factor` (simulated over wall seconds of the walk: the lockstep graph slows
-simulated time down when the machine cannot keep up), `steps` and `fell`.
+walk, in cores), `sim_duration_s` (by robot_sim's recorded /clock) and `realtime_factor` (simulated
+over wall seconds of the walk: the lockstep graph slows simulated time down when the machine cannot
+keep up), `recorder_queue_depth` (asked of the recorder), `steps` and `fell` (gait/state),
+`node_exit_status` and `node_errors` (the last lines of a node that did not end with status 0).
 
 `"graph": "synthetic"` (`--synthetic`): one node in this process publishes the walking graph's topics
 with their types at rates at or above their defaults: joint_states 100 Hz, imu/data_raw 200 Hz,
@@ -296,6 +300,17 @@ class Witness:
         with self.lock:
             self.seen[topic].append(entry)
 
+    def heard(self) -> set[str]:
+        """The topics with at least one message."""
+        with self.lock:
+            return {topic for topic, entries in self.seen.items() if entries}
+
+    def latest(self, topic: str) -> int:
+        """Source time (ns) of the last message of `topic` taken, 0 if none."""
+        with self.lock:
+            entries = self.seen.get(topic)
+            return entries[-1][2] if entries else 0
+
     def messages(self) -> dict[str, list[tuple[str, int, int]]]:
         """A copy of what came so far, per topic."""
         with self.lock:
@@ -520,7 +535,7 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
             if not all(any(s.node_name == "recorder" for s in node.get_subscriptions_info_by_topic(t))
                        for t in witness.topics()):
                 return False
-            heard = {t for t, entries in witness.messages().items() if entries and t not in PER_NODE_TOPICS}
+            heard = witness.heard() - set(PER_NODE_TOPICS)
             in_file = _recorded(output)
             return (state["phase"] == "standing" and state["balance"] == "closed loop"
                     and all(in_file.get(t, 0) > 0 for t in heard))
@@ -528,6 +543,10 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
         _wait(ready, 180.0, "the robot standing in closed loop with every topic recorded", processes, 0.2)
         _check_alone(node, ours)
         depth = _parameter(recorder_parameters, "queue_depth")
+        # The checks above hold the GIL: let the executor catch up (its last /clock just published), so that
+        # this process's clock, which times the walk, is fresh.
+        _wait(lambda: time.time_ns() - witness.latest("/clock") < 50_000_000, 30.0,
+              "this process to catch up with the graph", processes, 0.01)
         cpu0 = {p.name: p.cpu() for p in processes}
         own0, wall0, start_ns = time.process_time(), time.monotonic(), time.time_ns()
         twist.linear.x = WALK_SPEED
