@@ -18,7 +18,7 @@
       tracking: 100.0
       clock: 200.0
     wait_for_commands: true    # lockstep while a controller drives the robot
-    command_wait: 0.5          # s of wall time the lockstep waits before holding the posture
+    command_wait: 3.0          # s of wall time the lockstep waits before holding the posture
 
 /**/interpolator:
   ros__parameters:
@@ -70,3 +70,4 @@
   ros__parameters:
     use_sim_time: true
     output: ""                 # "" = runs/<timestamp>/run.mcap
+    queue_depth: 1000          # messages per subscription: a stall of the process must not overflow /clock (200 Hz)

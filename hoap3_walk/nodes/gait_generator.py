@@ -68,7 +68,7 @@ class GaitGeneratorNode(Node):
                                         "time, counted to when the posture is reached) are not applied; at least "
                                         "a frame and a sensor period plus margins, or every posture would wait",
                                         0.04, 1.0)
-        self.balance_wait = declare(self, "balance_wait", 0.2, "lockstep with balance_controller: while it runs, "
+        self.balance_wait = declare(self, "balance_wait", 1.0, "lockstep with balance_controller: while it runs, "
                                     "a posture waits for an offset measured at most max_feedback_age before it is "
                                     "reached, for up to this wall time (s; then the gait goes on open loop); 0: "
                                     "never wait", 0.0, 10.0)

@@ -155,7 +155,7 @@ class Interpolator(Node):
                 "loaded machine, more latency)", 1, 100)
         declare(self, "max_lead_batches", 8, "the lead grows by one batch per underrun up to this many batches",
                 1, 100)
-        self.posture_wait = declare(self, "posture_wait", 0.5, "wall time (s) since the last posture during which an "
+        self.posture_wait = declare(self, "posture_wait", 2.0, "wall time (s) since the last posture during which an "
                                     "empty queue waits for the next posture instead of holding the last one (the "
                                     "lockstep); 0 always holds", 0.0, 10.0)
         declare(self, "default_step_size", 10.0, "step size (encoder pulses per tick) of postures that carry "

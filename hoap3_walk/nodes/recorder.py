@@ -111,8 +111,9 @@ class Recorder(Node):
         flush_period = self.declare_parameter("flush_period", 0.5, ParameterDescriptor(
             description="s between flushes to disk: the most a killed recorder loses",
             floating_point_range=[FloatingPointRange(from_value=0.05, to_value=5.0)])).value
-        self.queue_depth = self.declare_parameter("queue_depth", 100, ParameterDescriptor(
-            description="subscription queue depth (messages)",
+        self.queue_depth = self.declare_parameter("queue_depth", 1000, ParameterDescriptor(
+            description="subscription queue depth (messages): 1000, as the executor takes one message per "
+                        "subscription per turn and after a stall the 200 Hz /clock overflowed 100",
             integer_range=[IntegerRange(from_value=1, to_value=10000, step=1)])).value
         compression = self.declare_parameter("compression", "auto", ParameterDescriptor(
             description="chunk compression: auto (lz4 if installed, else zstd, else none), lz4, zstd or none")).value

@@ -38,6 +38,8 @@ from hoap3_walk.sim.world_setup import populate, world_start
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 SENSOR_DEPTH = 100  # a reliable writer keeps this many samples for a reader that falls behind for a moment
 MAX_BUFFERED_TICKS = 2000  # 2 s of commands at 1 ms; older ticks are dropped (and counted) beyond that
+RESET_GRACE = 2.0  # s (wall) after a reset in which batches made for the robot before it are dropped ...
+RESET_MATCH = 0.05  # rad: ... recognised by starting this far from the posture the robot was reset to
 
 
 class RobotSim(Node):
@@ -54,7 +56,7 @@ class RobotSim(Node):
         self.wait_for_commands = declare(self, "wait_for_commands", True, "lockstep: once joint_commands arrive, "
                                          "simulated time waits for the next ones instead of running ahead",
                                          read_only=True)
-        self.command_wait = declare(self, "command_wait", 0.5, "longest wall time (s) the lockstep waits before "
+        self.command_wait = declare(self, "command_wait", 3.0, "longest wall time (s) the lockstep waits before "
                                     "holding the last posture", 0.0, 10.0, read_only=True)
         world_file = declare(self, "world_file", "", "obstacles and start pose (YAML); empty: the package's "
                              "config/world.yaml; 'none': an empty floor", read_only=True)
@@ -90,6 +92,7 @@ class RobotSim(Node):
         self.lock = threading.Lock()
         self.arrived = threading.Condition()
         self.last_arrival = -math.inf  # wall time of the last joint_commands batch
+        self.reset_wall = -math.inf  # wall time of the last reset (see RESET_GRACE)
         self.commands: deque[np.ndarray] = deque()
         self.ticks_applied = 0
         self.ticks_dropped = 0
@@ -144,6 +147,16 @@ class RobotSim(Node):
                                        throttle_duration_sec=2.0)
                 return
             postures.append(values[order])
+        if time.monotonic() - self.reset_wall < RESET_GRACE and postures:
+            # commands already on their way at a reset were made for the fallen robot: a controller that
+            # restarted from the new posture (the interpolator does, on robot_sim/resets) starts near it
+            with self.lock:
+                gap = float(np.max(np.abs(postures[0] - self.sim.joint_positions())))
+            if gap > RESET_MATCH:
+                self.get_logger().info(f"joint_commands dropped: made before the reset (they start {gap:.2f} rad "
+                                       "from the robot's posture)", throttle_duration_sec=0.5)
+                return
+            self.reset_wall = -math.inf
         clamped = [np.clip(q, self.sim.lower, self.sim.upper) for q in postures]
         if any(not np.array_equal(a, b) for a, b in zip(postures, clamped, strict=True)):
             self.get_logger().warn("joint_commands beyond the joint limits were clamped to them",
@@ -163,6 +176,7 @@ class RobotSim(Node):
             self.commands.clear()
             self.last_arrival = -math.inf
             self.sim.reset(*self.start)
+            self.reset_wall = time.monotonic()
             self.resets_pub.publish(Header(stamp=self.now_stamp(), frame_id="map"))
         response.success = True
         response.message = f"robot standing at {self.start}"
