@@ -26,8 +26,9 @@ def parse(*argv: str) -> argparse.Namespace:
 
 @pytest.mark.slow
 def test_quick_record_benchmark_walks_the_graph_and_counts_what_each_publisher_sent():
-    # a deep recorder queue: the benchmark's counting is checked here, the recorder's default is measured in full
-    result = record.run(parse("--quick", "--record-queue-depth", "1000"))
+    # a deep recorder queue: the benchmark's counting is checked here, the recorder's default is measured in full;
+    # half realtime, as the recorded walk of test_bag_nodes: this checks counting, the full benchmark the pace
+    result = record.run(parse("--quick", "--record-queue-depth", "1000", "--record-realtime-factor", "0.5"))
     assert result["graph"] == "walking" and result["recorder_queue_depth"] == 1000
     assert not result["fell"] and result["steps"] >= 1, result["steps"]
     assert set(result["node_exit_status"]) == set(record.GRAPH)  # each stopped, and how it ended

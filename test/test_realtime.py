@@ -252,7 +252,7 @@ def test_without_hold_an_empty_queue_ends_the_batch_and_the_moves_are_those_of_a
     total = sum(ticks for _, ticks in moves)
     produced = []
     pending = list(moves)
-    for n in batches * 50:
+    for n in itertools.cycle(batches):  # ends: every call produces a tick, queues a posture, or stops
         rows = waiting.next_counts(n, hold=False)
         assert len(rows) <= n
         produced.append(rows)
