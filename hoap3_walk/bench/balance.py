@@ -15,8 +15,6 @@ from pathlib import Path
 import numpy as np
 
 from hoap3_walk.balance.controller import BalanceGains
-from hoap3_walk.gait.generator import GaitGenerator
-from hoap3_walk.gait.planar import Pose2D
 from hoap3_walk.sim.closed_loop import Balance, ClosedLoop
 from hoap3_walk.sim.render import snapshot
 from hoap3_walk.sim.robot import HoapSim
@@ -29,13 +27,10 @@ SPEEDS = [(0.04, 0.8), (0.05, 0.7), (0.055, 0.65), (0.05, 0.6), (0.05, 0.55), (0
 
 def walk(length: float, duration: float, balance_on: bool, steps: int, picture: bool = False) -> dict:
     """Walk `steps` steps straight with the controllers on or off; CoP trace, deviation, fall."""
-    generator = GaitGenerator()
-    width = generator.params.foot_width
-    generator.reset(Pose2D(0.0, width / 2, 0.0), Pose2D(0.0, -width / 2, 0.0))
     sim = HoapSim()
     try:
-        loop = ClosedLoop(sim, generator)
-        loop.start_standing()
+        loop = ClosedLoop.standing_at_origin(sim)
+        generator = loop.generator
         loop.balance = Balance(BalanceGains(), enabled=balance_on)
         generator.set_parameters(generator.params.with_changes(step_length=length, step_duration=duration))
         record = loop.run(steps * duration + 3.0, until=lambda: generator.steps_taken >= steps)

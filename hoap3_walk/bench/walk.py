@@ -14,7 +14,7 @@ import math
 import time
 
 from hoap3_walk.balance.controller import BalanceGains
-from hoap3_walk.gait.generator import GaitGenerator, Phase
+from hoap3_walk.gait.generator import Phase
 from hoap3_walk.gait.planar import Pose2D
 from hoap3_walk.sim.closed_loop import Balance, ClosedLoop, placement_errors
 from hoap3_walk.sim.robot import HoapSim
@@ -27,15 +27,12 @@ def walk_scenario(name: str, steps: int, balance: bool = False, **params: float)
 
     With `balance` the §IV controllers (default gains) run in the loop.
     """
-    generator = GaitGenerator()
-    width = generator.params.foot_width
-    generator.reset(Pose2D(0.0, width / 2, 0.0), Pose2D(0.0, -width / 2, 0.0))
     sim = HoapSim()
     try:
-        loop = ClosedLoop(sim, generator)
+        loop = ClosedLoop.standing_at_origin(sim)
+        generator = loop.generator
         if balance:
             loop.balance = Balance(BalanceGains())
-        loop.start_standing()
         generator.set_parameters(generator.params.with_changes(**params))
         # the speed is the walk's, after the start phase and the first two steps have brought it up to pace
         record = loop.run(2 * generator.params.step_duration + 5.0, until=lambda: generator.steps_taken >= 2)

@@ -191,11 +191,7 @@ class GaitGeneratorNode(Node):
         # Feedback that is old by the time the posture it shapes is reached destabilises the robot (a
         # 50 ms loop delay already does at 0.1 m/s): late offsets are dropped (and the next posture waits
         # for a fresh one, see produce).
-        if self.clock_origin is not None:
-            reached = self.clock_origin + self.generator.time + self.generator.config.frame_interval
-        else:
-            reached = self.now() + self.lead
-        if reached - seconds(msg.header.stamp) > self.max_feedback_age:
+        if self.next_reached() - seconds(msg.header.stamp) > self.max_feedback_age:
             self.stale_feedback += 1
             return
         self.generator.com_offset = offset
@@ -272,6 +268,12 @@ class GaitGeneratorNode(Node):
             self.clock_origin = now + START_DELAY - self.generator.time
         self.produce()
 
+    def next_reached(self) -> float:
+        """Simulated time (s) at which the next posture will be reached (before the walk: a lead from now)."""
+        if self.clock_origin is None:
+            return self.now() + self.lead
+        return self.clock_origin + self.generator.time + self.generator.config.frame_interval
+
     def balance_live(self) -> bool:
         """Whether balance_controller's offsets are coming (and answered in time when last waited for)."""
         return (self.last_balance_time is not None and self.now() - self.last_balance_time < BALANCE_TIMEOUT
@@ -304,8 +306,8 @@ class GaitGeneratorNode(Node):
         for _ in range(5):
             if self.generator.time >= now - self.clock_origin + self.lead:
                 break
-            reached = self.clock_origin + self.generator.time + self.generator.config.frame_interval
-            if balance_live and self.balance_wait > 0 and self.offset_stamp < reached - self.max_feedback_age:
+            stale = self.offset_stamp < self.next_reached() - self.max_feedback_age
+            if balance_live and self.balance_wait > 0 and stale:
                 self.waiting_since = self.waiting_since or time.monotonic()
                 break
             posture = self.generator.step()

@@ -73,6 +73,16 @@ class ClosedLoop:
         self.on_posture: Callable[[Posture], None] | None = None
         self.balance: Balance | None = None
 
+    @classmethod
+    def standing_at_origin(cls, sim: HoapSim, generator: GaitGenerator | None = None) -> ClosedLoop:
+        """A loop whose generator stands at the origin, facing +x, with the robot standing there in pybullet."""
+        generator = generator or GaitGenerator()
+        width = generator.params.foot_width
+        generator.reset(Pose2D(0.0, width / 2, 0.0), Pose2D(0.0, -width / 2, 0.0))
+        loop = cls(sim, generator)
+        loop.start_standing()
+        return loop
+
     def start_standing(self) -> None:
         """Stand the robot where the generator's feet are, in the generator's standing posture."""
         q, root = self.generator.standing()
