@@ -3,8 +3,9 @@
 The worlds: the package's room (config/world.yaml: a narrow door only the clearance path fits), a
 corridor with four turns, a cluttered room, and a goal behind the robot (config/worlds/). Each runs as
 its own `hoap3-walk demo` process (seven nodes over DDS, pybullet, balance on, recorded) on its own
-ROS domain, and its `summary.json` becomes the world's entry. Targets (issue 6, default world): reached,
-goal error <= 0.05 m and <= 10 deg, no fall, no contact, deviation <= 0.03 m RMS, wall <= 2 x sim time.
+ROS domain (the caller's, when set), and its `summary.json` becomes the world's entry. Targets (issue 6,
+default world): reached, goal error <= 0.05 m and <= 10 deg, no fall, no contact, deviation <= 0.03 m
+RMS, wall <= 2 x sim time.
 """
 
 from __future__ import annotations
@@ -71,10 +72,12 @@ def run(args: argparse.Namespace) -> dict:
         worlds = dict(list(worlds.items())[:1])
     out = Path(args.out or Path("runs") / f"bench-demo-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)
-    base = 150 + os.getpid() % 50
+    # the worlds run one after the other: they share the caller's domain when it chose one (a test run's own)
+    inherited = os.environ.get("ROS_DOMAIN_ID")
     entries = {}
     for k, (name, world) in enumerate(worlds.items()):
         print(f"bench demo: {name} ({world})", flush=True)
-        entries[name] = run_world(name, world, out, base + k, args.timeout)
+        domain = int(inherited) if inherited and inherited.isdigit() else 150 + (os.getpid() + k) % 50
+        entries[name] = run_world(name, world, out, domain, args.timeout)
         print(f"bench demo: {name}: {json.dumps(entries[name])}", flush=True)
     return {"worlds": entries, "all_targets_met": all(e["targets_met"] for e in entries.values()), "output": str(out)}
