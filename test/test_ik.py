@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, event, given, settings
+from hypothesis import assume, event, example, given, settings
 from hypothesis import strategies as st
 
 from hoap3_walk.ik import (
@@ -291,8 +291,14 @@ def test_foot_turned_beyond_the_hip_yaw_limit(side, yaw, limit):
     assert result.amount == pytest.approx(abs(yaw - limit) * DEG, abs=1e-9)
 
 
+# found by hypothesis in CI: hip and ankle pitch both exactly 0.4 rad past their upper limits, a tie
+# that the scalar and the batch solver, rounding differently, broke towards different joints
+TIED_EXCESS = ("l", np.array([0.0, 0.0, 1.221730476 + 0.4, 2.0, 1.047197551 + 0.4, 0.0]))
+
+
 @settings(max_examples=300, deadline=None)
 @given(configuration(margin=0.4, knee_inside=True))
+@example(TIED_EXCESS)
 def test_limit_violations_are_reported_never_solved(sample):
     """Angles sampled partly outside the limits: the one geometric solution is exactly the sample."""
     side, q_true = sample

@@ -43,6 +43,7 @@ from hoap3_walk.model.urdf import UrdfModel
 
 REACH_TOL = 1e-12  # m: a hip-ankle distance this far outside the reach still solves (rounding of FK)
 LIMIT_TOL = 1e-11  # rad: a joint this far outside its limit is clamped onto it (rounding), beyond is a failure
+TIE_TOL = 1e-12  # rad: joints whose excesses differ by less are equally the worst (the first one is named)
 SINGULAR_TOL = 1e-12  # m: the hip this close to the ankle roll axis leaves the ankle roll free
 ROTATION_TOL = 1e-9  # a target rotation farther than this from orthonormal (max |RᵀR − I|) is refused
 _TWO_PI = 2.0 * math.pi
@@ -237,7 +238,9 @@ class LegIk:
                 violations.append(JointViolation(name, value, lo))
             elif value > hi + LIMIT_TOL:
                 violations.append(JointViolation(name, value, hi))
-        worst = max(violations, key=lambda v: v.excess)
+        largest = max(v.excess for v in violations)
+        # ties within rounding go to the first joint, as in solve_legs, whose arithmetic rounds differently
+        worst = next(v for v in violations if v.excess >= largest - TIE_TOL)
         others = "".join(f", {v.joint} {v.value:.6g} (limit {v.limit:.6g})" for v in violations if v is not worst)
         message = (f"{self.side} sole target needs {worst.joint} = {worst.value:.6g} rad, {worst.excess:.6g} rad "
                    f"beyond its limit {worst.limit:.6g} rad{others}")
@@ -448,7 +451,8 @@ class LegIk:
             better = worst < best_excess
             best_q[better] = q[better]
             best_excess[better] = worst[better]
-            best_joint[better] = np.where(worst[better] > 0.0, excess[better].argmax(axis=1), -1)
+            first_worst = (excess[better] >= worst[better, None] - TIE_TOL).argmax(axis=1)  # ties: the first joint
+            best_joint[better] = np.where(worst[better] > 0.0, first_worst, -1)
         reach = too_far | too_close
         distance = np.where(too_far, d - self._dmax, np.where(too_close, d - self._dmin, 0.0))
         ok = ~reach & (best_excess == 0.0)
