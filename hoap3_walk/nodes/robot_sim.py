@@ -32,6 +32,7 @@ from visualization_msgs.msg import MarkerArray
 from hoap3_walk.model.joints import JOINT_NAMES, NUM_JOINTS
 from hoap3_walk.nodes.convert import obstacle_markers, pose_from_matrix, stamp, vector3
 from hoap3_walk.nodes.params import declare, refuse_non_finite
+from hoap3_walk.sim.pacing import WallPacer
 from hoap3_walk.sim.robot import FSR_LINKS, HoapSim, ImuNoise, SimConfig
 from hoap3_walk.sim.world_setup import populate, world_start
 
@@ -188,17 +189,17 @@ class RobotSim(Node):
     def run(self) -> None:
         """Step the physics, apply one command per tick, publish the sensors when due, pace to the wall."""
         batch = max(1, round(0.005 / self.physics_dt))
-        wall_start, sim_start = time.monotonic(), self.sim.time
+        pacer = WallPacer()
         while not self.stopping.is_set() and rclpy.ok():
             silence = time.monotonic() - self.last_arrival
             if self.wait_for_commands and len(self.commands) < batch and silence < self.command_wait:
                 # Lockstep: while a controller drives the robot, the world waits for its next ticks rather
                 # than holding the posture because a process lagged; after `command_wait` (wall) of
                 # silence the controller has stopped, and the world runs on holding the last posture.
+                # The pacer makes up a short wait afterwards, so the pace stays realtime on average.
                 with self.arrived:
                     self.arrived.wait_for(lambda: len(self.commands) >= batch or self.stopping.is_set(),
                                           timeout=self.command_wait - silence)
-                wall_start, sim_start = time.monotonic(), self.sim.time
             with self.lock:
                 for _ in range(batch):
                     if self.commands:
@@ -206,15 +207,9 @@ class RobotSim(Node):
                         self.ticks_applied += 1
                     self.sim.step()
                     self.publish_due()
-            factor = self.get_parameter("realtime_factor").value
-            if factor > 0:
-                ahead = (self.sim.time - sim_start) / factor - (time.monotonic() - wall_start)
-                if ahead > 0:
-                    self.stopping.wait(ahead)
-                elif ahead < -0.5:  # far behind (a loaded machine): don't try to catch up in a burst
-                    wall_start, sim_start = time.monotonic(), self.sim.time
-            else:
-                wall_start, sim_start = time.monotonic(), self.sim.time
+            pause = pacer.sleep_for(self.sim.time, time.monotonic(), self.get_parameter("realtime_factor").value)
+            if pause > 0:
+                self.stopping.wait(pause)
 
     def publish_due(self) -> None:
         """Publish every stream whose period divides the current tick."""
