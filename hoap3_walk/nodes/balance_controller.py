@@ -36,6 +36,7 @@ from hoap3_walk.gait.planar import Pose2D, mean_yaw
 from hoap3_walk.model.kinematics import RobotModel
 from hoap3_walk.nodes.convert import matrix_from_pose, seconds
 from hoap3_walk.nodes.params import declare
+from hoap3_walk.nodes.spinning import spin
 from hoap3_walk.resources import urdf_path
 
 GAIN_PARAMETERS = ("kp", "kd", "max_offset", "max_tilt", "cop_cutoff", "enable_offset", "enable_tilt")
@@ -179,7 +180,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = BalanceController()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

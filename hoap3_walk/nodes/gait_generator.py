@@ -44,6 +44,7 @@ from hoap3_walk.gait.planar import Pose2D
 from hoap3_walk.model.joints import JOINT_NAMES, joint_table
 from hoap3_walk.nodes.convert import matrix_from_pose, pose_from_matrix, seconds
 from hoap3_walk.nodes.params import declare, refuse_non_finite
+from hoap3_walk.nodes.spinning import spin
 from hoap3_walk.resources import urdf_path
 
 BALANCE_TIMEOUT = 0.5  # s of sim time without balance messages before the gait says it is open loop
@@ -422,7 +423,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = GaitGeneratorNode()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

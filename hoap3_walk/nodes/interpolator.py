@@ -86,6 +86,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from hoap3_walk.model.joints import JOINT_NAMES, NUM_JOINTS, angles_to_encoder, encoder_to_angles, joint_table
 from hoap3_walk.nodes.convert import stamp
 from hoap3_walk.nodes.params import declare, refuse_non_finite
+from hoap3_walk.nodes.spinning import spin
 from hoap3_walk.realtime import datalog
 from hoap3_walk.realtime.interpolator import StepInterpolator, Take
 from hoap3_walk.realtime.posture_queue import MAX_STEP_SIZE, PostureQueue
@@ -477,7 +478,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = Interpolator()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (OSError, ValueError, ParameterException) as error:  # UrdfError is a ValueError

@@ -39,6 +39,7 @@ from hoap3_walk.gait.planar import Pose2D
 from hoap3_walk.model.kinematics import RobotModel
 from hoap3_walk.nodes.convert import matrix_from_pose, pose_from_matrix
 from hoap3_walk.nodes.params import declare, refuse_non_finite
+from hoap3_walk.nodes.spinning import spin
 from hoap3_walk.resources import urdf_path
 
 FRAME = "map"
@@ -310,7 +311,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = PathFollowerNode()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -33,6 +33,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from hoap3_walk.nodes.spinning import spin
 from hoap3_walk.planning.navmesh import NavMesh, WorldError
 from hoap3_walk.planning.planner import PlanResult, plan
 from hoap3_walk.planning.world import Obstacle, World, WorldFileError, load_world
@@ -227,7 +228,7 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node = Planner()
     try:
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -39,6 +39,7 @@ from hoap3_walk.bag.errors import BagError
 from hoap3_walk.bag.qos import QosProfile
 from hoap3_walk.bag.reader import BagReader
 from hoap3_walk.nodes.recorder import message_class
+from hoap3_walk.nodes.spinning import spin
 
 CLOCK_TOPIC = "/clock"
 
@@ -212,7 +213,7 @@ def main(args: list[str] | None = None, parameter_overrides: list[Parameter] | N
     status = 0
     try:
         node = Player(reader=reader, parameter_overrides=parameter_overrides or [])
-        rclpy.spin_until_future_complete(node, node.finished)
+        spin(node, until=node.finished)
         node.get_logger().info(f"published {node.published} messages")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

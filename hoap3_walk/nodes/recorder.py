@@ -48,6 +48,7 @@ from hoap3_walk.bag.qos import TF_QOS, TF_STATIC_QOS, QosProfile
 from hoap3_walk.bag.schema import TF_MESSAGE_DEFINITION, MessageDefinitions, split_type_name
 from hoap3_walk.bag.tf import TF_TYPE, TfGenerator, Transform, encode_tf_message
 from hoap3_walk.bag.writer import BagWriter
+from hoap3_walk.nodes.spinning import spin
 
 TF_TOPIC = "/tf"
 TF_STATIC_TOPIC = "/tf_static"
@@ -351,7 +352,7 @@ def main(args: list[str] | None = None, parameter_overrides: list[Parameter] | N
     status = 0
     try:
         node = Recorder(parameter_overrides=parameter_overrides or [])
-        rclpy.spin_until_future_complete(node, node.failed)
+        spin(node, until=node.failed, kinds=("single",))  # the EventsExecutor drops message info
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (BagError, ValueError, ParameterException, NameValidationException) as error:

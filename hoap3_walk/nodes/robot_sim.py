@@ -32,6 +32,7 @@ from visualization_msgs.msg import MarkerArray
 from hoap3_walk.model.joints import JOINT_NAMES, NUM_JOINTS
 from hoap3_walk.nodes.convert import obstacle_markers, pose_from_matrix, stamp, vector3
 from hoap3_walk.nodes.params import declare, refuse_non_finite
+from hoap3_walk.nodes.spinning import spin
 from hoap3_walk.sim.pacing import WallPacer
 from hoap3_walk.sim.robot import FSR_LINKS, HoapSim, ImuNoise, SimConfig
 from hoap3_walk.sim.world_setup import populate, world_start
@@ -298,7 +299,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = RobotSim()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (OSError, ValueError) as error:  # UrdfError and the world loader's errors are ValueErrors

@@ -23,6 +23,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
 from hoap3_walk.nodes.params import declare
+from hoap3_walk.nodes.spinning import spin
 from hoap3_walk.nodes.teleop_keyboard import twist
 from hoap3_walk.teleop.joy import MAX_INDEX, JoyConfig, JoyError, JoyTeleop
 from hoap3_walk.teleop.keyboard import Velocity
@@ -109,7 +110,7 @@ def main(args: list[str] | None = None) -> int:
     status = 0
     try:
         node = TeleopJoy()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as error:
