@@ -28,7 +28,8 @@ def parse(*argv: str) -> argparse.Namespace:
 def test_quick_record_benchmark_walks_the_graph_and_counts_what_each_publisher_sent():
     # a deep recorder queue: the benchmark's counting is checked here, the recorder's default is measured in full;
     # half realtime, as the recorded walk of test_bag_nodes: this checks counting, the full benchmark the pace
-    result = record.run(parse("--quick", "--record-queue-depth", "1000", "--record-realtime-factor", "0.5"))
+    result = record.run(parse("--quick", "--record-queue-depth", "1000", "--record-realtime-factor", "0.5",
+                              "--record-witness"))
     assert result["graph"] == "walking" and result["recorder_queue_depth"] == 1000
     assert not result["fell"] and result["steps"] >= 1, result["steps"]
     assert set(result["node_exit_status"]) == set(record.GRAPH)  # each stopped, and how it ended
@@ -73,7 +74,8 @@ def test_published_counts_every_number_of_each_publisher_in_the_window():
     # (publisher, sequence number, source time ns): publisher "" lost 3 and 4 to both readers, "b" is another node
     entries = [("", 1, 100), ("", 2, 200), ("", 5, 500), ("", 6, 600), ("b", 7, 150), ("b", 8, 250), ("", 9, 900)]
     assert record.published_in(entries, 100, 600) == 5 + 2  # "" 1..5, "b" 7..8
-    assert record.published_in(entries, 200, 201) == 1
+    assert record.published_in(entries, 200, 201) == 3  # 2, and 3 and 4: nobody knows when those were sent
+    assert record.published_in(entries, 100, 500) == 4 + 2  # 3 and 4 lost at the end of the window: counted
     assert record.published_in(entries, 1000, 2000) == 0
     assert record.published_in([*entries, ("", 2, 200)], 100, 600) == 7  # seen by both readers: counted once
     assert record.sequence_gaps(entries) == 4  # "" misses 3, 4, 7, 8; "b" none

@@ -5,27 +5,32 @@
 interpolator, gait_generator and balance_controller on simulated time, and the recorder (every topic,
 /tf from joint_states; its own `queue_depth` unless `--record-queue-depth`), on a ROS domain of its own
 unless ROS_DOMAIN_ID is set (any other node there is refused). This process publishes cmd_vel at 20 Hz
-of simulated time, as teleop does, and listens to every topic of the graph itself (the witness: raw
-subscriptions with the recorder's QoS request and 1000-message queues). Once the robot stands in closed
+of simulated time, as teleop does; with `--record-witness` it also listens to every topic of the graph
+itself (the witness: raw subscriptions with the recorder's QoS request and 1000-message queues; off by
+default, as it takes about as much CPU as the recorder, which a 2-core machine running the graph at
+realtime does not have to spare). Once the robot stands in closed
 loop and the recorder's file has every topic, it walks forward at 0.05 m/s for `duration` s of
 simulated time (60, quick 3); then the graph nodes are stopped with SIGINT, the recorder too once its
-file and the witness stop growing, and the file is read.
+file (and the witness) stop growing, and the file is read.
 
-What was published: a message's own time is its DDS source timestamp (set once by the publisher, the
-same for every reader; the recorder writes it as the MCAP publish time), and the window is the
-wall-clock span of the walk. Every publisher numbers its messages (the DDS publication sequence
-number, which the recorder writes in the MCAP sequence field), so what a publisher sent in the window
-is every number from the first to the last one that the recorder or the witness got in it, whoever
-missed some. /rosout and /parameter_events have one publisher per node: their messages are told apart
-by the node named in them. Figures: per topic `published`, `recorded` (both in the window),
-`witnessed`, `published_hz` (per simulated second), `recorded_total` and `gaps_in_file` (numbers
-missing between a publisher's first and last message anywhere in the file); `lost` (sum of published
-- recorded), `witness_missed`, `bytes_per_s` (file size over the recording's span of log times),
-`recorder_cpu_fraction` and `node_cpu_fraction` (user + system CPU time from /proc/<pid>/stat over the
-walk, in cores), `sim_duration_s` (by robot_sim's recorded /clock) and `realtime_factor` (simulated
-over wall seconds of the walk: the lockstep graph slows simulated time down when the machine cannot
-keep up), `recorder_queue_depth` (asked of the recorder), `steps` and `fell` (gait/state),
-`node_exit_status` and `node_errors` (the last lines of a node that did not end with status 0).
+What was published: a message's own time is its DDS source timestamp (set once by the publisher, the same
+for every reader; the recorder writes it as the MCAP publish time), and the window is the wall-clock span of
+the walk. Every publisher numbers its messages (the DDS publication sequence number, which the recorder
+writes in the MCAP sequence field), so what a publisher sent in the window is every number between the last
+one that the recorder (or the witness) got before the window and the first one after it, whoever missed
+some; numbers nobody got next to the window's edges are counted in, so a loss is never hidden. The recording
+runs before and after the window, so a loss at its end shows too (but on a topic whose next message came
+after the recording stopped). /rosout and /parameter_events have one publisher per node: their messages are
+told apart by the node named in them. Figures: per topic `published`, `recorded` (both in the window),
+`witnessed` (None without the witness), `published_hz` (per simulated second), `recorded_total` and
+`gaps_in_file` (numbers missing between a publisher's first and last message anywhere in the file); `lost`
+(sum of published - recorded), `witness` (on or not), `witness_missed`, `bytes_per_s` (file size over the
+recording's span of log times), `recorder_cpu_fraction` and `node_cpu_fraction` (user + system CPU time from
+/proc/<pid>/stat over the walk, in cores), `sim_duration_s` (by robot_sim's recorded /clock) and
+`realtime_factor` (simulated over wall seconds of the walk: the lockstep graph slows simulated time down
+when the machine cannot keep up), `recorder_queue_depth` (asked of the recorder), `steps` and `fell`
+(gait/state), `node_exit_status` and `node_errors` (the last lines of a node that did not end with status
+0).
 
 `"graph": "synthetic"` (`--synthetic`): one node in this process publishes the walking graph's topics
 with their types at rates at or above their defaults: joint_states 100 Hz, imu/data_raw 200 Hz,
@@ -97,7 +102,7 @@ def _depth(text: str) -> int:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """--record-duration, --synthetic, --record-realtime-factor, --record-queue-depth."""
+    """--record-duration, --synthetic, --record-realtime-factor, --record-queue-depth, --record-witness."""
     parser.add_argument("--record-duration", type=_seconds, default=None, metavar="S",
                         help="bench record: seconds of simulated walk (default 60, --quick 3); with --synthetic, "
                              "seconds of publishing (default 60, --quick 5)")
@@ -107,6 +112,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="bench record: robot_sim's realtime_factor in the walking graph (default 1)")
     parser.add_argument("--record-queue-depth", type=_depth, default=None, metavar="N",
                         help="bench record: the recorder's queue_depth in the walking graph (default: its own)")
+    parser.add_argument("--record-witness", action="store_true",
+                        help="bench record: this process takes every message of the walking graph too, a second "
+                             "count beside the recorder's (costs about as much CPU as the recorder)")
 
 
 def cpu_seconds(pid: int) -> float:
@@ -339,15 +347,29 @@ def recorded_messages(path: Path) -> dict[str, list[tuple[str, int, int]]]:
 def published_in(entries: list[tuple[str, int, int]], start: int, end: int) -> int:
     """How many messages the publishers sent with a source time in [start, end) ns, by their sequence numbers.
 
-    A publisher numbers its messages 1, 2, 3...: between the first and the last number seen in the window,
-    every number is a message it sent, whoever missed it.
+    A publisher numbers its messages 1, 2, 3...: every number between the last one seen before the window
+    and the first one seen after it is a message it sent, whoever missed it. Numbers that nobody got have
+    no known time: those next to the window's edges are counted in (a loss is never hidden). Without a
+    message seen after the window, the last one seen in it bounds the count.
     """
     ranges: dict[str, tuple[int, int]] = {}
+    before: dict[str, int] = {}
+    after: dict[str, int] = {}
     for key, sequence, stamp in entries:
-        if start <= stamp < end:
+        if stamp < start:
+            before[key] = max(before.get(key, sequence), sequence)
+        elif stamp >= end:
+            after[key] = min(after.get(key, sequence), sequence)
+        else:
             low, high = ranges.get(key, (sequence, sequence))
             ranges[key] = (min(low, sequence), max(high, sequence))
-    return sum(high - low + 1 for low, high in ranges.values())
+    total = 0
+    for key in set(ranges) | (set(before) & set(after)):
+        low, high = ranges.get(key, (None, None))
+        low = before[key] + 1 if key in before else low
+        high = after[key] - 1 if key in after else high
+        total += max(0, high - low + 1)
+    return total
 
 
 def _clock_at(path: Path, wall_ns: int) -> float:
@@ -456,10 +478,12 @@ def _check_alone(node: Any, ours: set[str]) -> None:
                            "be recorded and counted; stop them or choose another ROS_DOMAIN_ID")
 
 
-def run_walking(duration: float, realtime_factor: float, queue_depth: int | None = None) -> dict:
+def run_walking(duration: float, realtime_factor: float, queue_depth: int | None = None,
+                witness_on: bool = True) -> dict:
     """Walk the real graph for `duration` s of simulated time into a recorder process and compare counts.
 
-    `realtime_factor` is robot_sim's, `queue_depth` the recorder's (None: its default).
+    `realtime_factor` is robot_sim's, `queue_depth` the recorder's (None: its default); `witness_on`
+    has this process take every message of the graph too (it costs about as much CPU as the recorder).
     """
     import threading
 
@@ -471,6 +495,7 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
+    from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
     from hoap3_walk.bag.reader import BagReader
     from hoap3_walk.supervisor.graph import executables_directory
@@ -486,7 +511,7 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
     rclpy.init(context=context)
     node = rclpy.create_node("record_bench", context=context,
                              parameter_overrides=[Parameter("use_sim_time", value=True)])
-    witness = Witness(node)
+    witness = Witness(node) if witness_on else None
     state: dict[str, Any] = {"phase": "", "balance": "", "steps": 0, "fell": False}
 
     def on_state(msg: DiagnosticArray) -> None:
@@ -503,7 +528,8 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     # every entity is made before the executor spins, or in its thread (the witness's timer)
-    node.create_timer(0.2, witness.discover, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
+    if witness is not None:
+        node.create_timer(0.2, witness.discover, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
     recorder_parameters = AsyncParameterClient(node, "recorder")
     threading.Thread(target=executor.spin, daemon=True).start()
 
@@ -529,13 +555,14 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
         def ready() -> bool:
             # Standing in closed loop; the witness and the recorder subscribe to every topic, and the file has a
             # message of every topic the witness heard (but the per-node ones): DDS matched them.
-            unheard = {n for n, _ in node.get_topic_names_and_types()} - witness.topics()
-            if any(node.get_publishers_info_by_topic(t) for t in unheard):
+            published = {n for n, _ in node.get_topic_names_and_types()
+                         if not topic_or_service_is_hidden(n) and node.get_publishers_info_by_topic(n)}
+            if witness is not None and published - witness.topics():
                 return False
             if not all(any(s.node_name == "recorder" for s in node.get_subscriptions_info_by_topic(t))
-                       for t in witness.topics()):
+                       for t in published):
                 return False
-            heard = witness.heard() - set(PER_NODE_TOPICS)
+            heard = (witness.heard() if witness is not None else set(NOMINAL_HZ)) - set(PER_NODE_TOPICS)
             in_file = _recorded(output)
             return (state["phase"] == "standing" and state["balance"] == "closed loop"
                     and all(in_file.get(t, 0) > 0 for t in heard))
@@ -545,8 +572,9 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
         depth = _parameter(recorder_parameters, "queue_depth")
         # The checks above hold the GIL: let the executor catch up (its last /clock just published), so that
         # this process's clock, which times the walk, is fresh.
-        _wait(lambda: time.time_ns() - witness.latest("/clock") < 50_000_000, 30.0,
-              "this process to catch up with the graph", processes, 0.01)
+        if witness is not None:
+            _wait(lambda: time.time_ns() - witness.latest("/clock") < 50_000_000, 30.0,
+                  "this process to catch up with the graph", processes, 0.01)
         cpu0 = {p.name: p.cpu() for p in processes}
         own0, wall0, start_ns = time.process_time(), time.monotonic(), time.time_ns()
         twist.linear.x = WALK_SPEED
@@ -567,7 +595,7 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
         stable_since = time.monotonic()
         deadline = stable_since + 30.0
         while time.monotonic() < deadline and time.monotonic() - stable_since < 1.0:
-            counts = (_recorded(output), {t: len(e) for t, e in witness.messages().items()})
+            counts = (_recorded(output), {t: len(e) for t, e in witness.messages().items()} if witness else {})
             if counts != last:
                 last, stable_since = counts, time.monotonic()
             time.sleep(0.1)
@@ -584,7 +612,7 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
         node.destroy_node()
         rclpy.try_shutdown(context=context)
 
-    seen = witness.messages()
+    seen = witness.messages() if witness is not None else {}
     recorded = recorded_messages(output)
     reader = BagReader(output)
     elapsed = (end_ns - start_ns) * 1e-9
@@ -599,7 +627,7 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
             raise RuntimeError(f"{topic}: messages without a publication sequence number: this RMW does not "
                                "report them, and published messages cannot be counted")
         topics[topic] = {"published": published, "recorded": len(in_window),
-                         "witnessed": sum(start_ns <= e[2] < end_ns for e in theirs),
+                         "witnessed": sum(start_ns <= e[2] < end_ns for e in theirs) if witness else None,
                          "published_hz": published / sim_span, "recorded_total": len(mine),
                          "gaps_in_file": sequence_gaps(mine)}
     size = output.stat().st_size
@@ -616,7 +644,9 @@ def run_walking(duration: float, realtime_factor: float, queue_depth: int | None
         "fell": fell,
         "topics": topics,
         "lost": sum(max(0, t["published"] - t["recorded"]) for t in topics.values()),
-        "witness_missed": sum(max(0, t["published"] - t["witnessed"]) for t in topics.values()),
+        "witness": witness is not None,
+        "witness_missed": (sum(max(0, t["published"] - t["witnessed"]) for t in topics.values())
+                           if witness is not None else None),
         "gaps_in_file": sum(t["gaps_in_file"] for t in topics.values()),
         "bytes_per_s": size / max(reader.duration, 1e-9),
         "file_bytes": size,
@@ -719,4 +749,5 @@ def run(args: argparse.Namespace) -> dict:
     if getattr(args, "synthetic", False):
         return run_synthetic(args.record_duration or (5.0 if args.quick else 60.0))
     return run_walking(args.record_duration or (3.0 if args.quick else 60.0),
-                       getattr(args, "record_realtime_factor", 1.0), getattr(args, "record_queue_depth", None))
+                       getattr(args, "record_realtime_factor", 1.0), getattr(args, "record_queue_depth", None),
+                       getattr(args, "record_witness", False))
