@@ -182,9 +182,20 @@ def watch(world, start, goal, planned, args, out: Path, stop: threading.Event) -
         request.goal.pose.orientation.z, request.goal.pose.orientation.w = math.sin(goal[2] / 2), math.cos(goal[2] / 2)
         outcome.sim_start = now()
         future = client.call_async(request)
-        while not future.done():
+        deadline = time.monotonic() + 60.0
+        while not future.done() and time.monotonic() < deadline and not stop.is_set():
             time.sleep(0.05)
-        if not future.result().plan.poses:
+        answer = future.result() if future.done() and future.exception() is None else None
+        if answer is None:
+            if future.done():
+                outcome.message = "the plan request failed: the planner went away (see graph.log)"
+            elif stop.is_set():
+                outcome.message = "stopped before the planner answered"
+            else:
+                outcome.message = "the planner did not answer the plan request within 60 s (see graph.log)"
+            print(f"hoap3-walk demo: {outcome.message}")
+            return outcome
+        if not answer.plan.poses:
             outcome.message = "the planner found no path (see graph.log)"
             print(f"hoap3-walk demo: {outcome.message}")
             return outcome
