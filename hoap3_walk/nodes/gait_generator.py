@@ -25,7 +25,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Path
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -113,7 +113,18 @@ class GaitGeneratorNode(Node):
         self.targets_pub = self.create_publisher(JointTrajectory, "joint_targets", 50)
         self.state_pub = self.create_publisher(DiagnosticArray, "gait/state", 10)
         self.footprints_pub = self.create_publisher(MarkerArray, "gait/footprints", 10)
-        self.create_timer(interval, self.on_frame)
+        self.frame_interval = interval
+        self.frame_due: float | None = None  # simulated time (s) of the next frame when driven by /clock
+        if self.get_parameter("use_sim_time").value:
+            # Frames on /clock updates rather than a timer on simulated time: such a timer can miss its
+            # turn (seen with the EventsExecutor), and with the lockstep's clock standing still until the
+            # next posture, nothing would wake it again.
+            self.jump_handle = self.get_clock().create_jump_callback(
+                JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=Duration(nanoseconds=-1),
+                              on_clock_change=False),
+                post_callback=self.on_time_jump)
+        else:
+            self.create_timer(interval, self.on_frame)
         # while the frame loop waits for the balance offset, simulated time stands still (the lockstep):
         # a wall-clock check ends the wait
         self.create_timer(0.05, self.on_wait_check, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -242,6 +253,15 @@ class GaitGeneratorNode(Node):
         self.generator.reset(left, right, root_height=float(self.base[2, 3]), com_xy=com[:2])
         self.ready = True
         self.get_logger().info(f"standing with soles at {left} and {right}")
+
+    def on_time_jump(self, jump: TimeJump) -> None:
+        """A /clock update: run the frame when one is due (a clock gone back starts the schedule again)."""
+        now = self.now()
+        if jump.delta.nanoseconds < 0 or self.frame_due is None or now > self.frame_due + self.frame_interval:
+            self.frame_due = now  # the first update, a clock gone back, or one that skipped frames
+        if now >= self.frame_due - 1e-9:
+            self.frame_due += self.frame_interval
+            self.on_frame()
 
     def on_frame(self) -> None:
         """Produce and publish the next posture (after a fall: hold the measured one, send no steps)."""
