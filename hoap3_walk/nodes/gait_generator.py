@@ -25,7 +25,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Path
-from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
+from rclpy.clock import Clock, ClockType, TimeJump
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -44,7 +44,9 @@ from hoap3_walk.gait.planar import Pose2D
 from hoap3_walk.model.joints import JOINT_NAMES, joint_table
 from hoap3_walk.nodes.convert import matrix_from_pose, pose_from_matrix, seconds
 from hoap3_walk.nodes.params import declare, refuse_non_finite
+from hoap3_walk.nodes.sim_clock import on_clock_update
 from hoap3_walk.nodes.spinning import spin
+from hoap3_walk.realtime.frame_schedule import FrameSchedule
 from hoap3_walk.resources import urdf_path
 
 BALANCE_TIMEOUT = 0.5  # s of sim time without balance messages before the gait says it is open loop
@@ -113,16 +115,9 @@ class GaitGeneratorNode(Node):
         self.targets_pub = self.create_publisher(JointTrajectory, "joint_targets", 50)
         self.state_pub = self.create_publisher(DiagnosticArray, "gait/state", 10)
         self.footprints_pub = self.create_publisher(MarkerArray, "gait/footprints", 10)
-        self.frame_interval = interval
-        self.frame_due: float | None = None  # simulated time (s) of the next frame when driven by /clock
+        self.frames = FrameSchedule(interval)  # when driven by /clock
         if self.get_parameter("use_sim_time").value:
-            # Frames on /clock updates rather than a timer on simulated time: such a timer can miss its
-            # turn (seen with the EventsExecutor), and with the lockstep's clock standing still until the
-            # next posture, nothing would wake it again.
-            self.jump_handle = self.get_clock().create_jump_callback(
-                JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=Duration(nanoseconds=-1),
-                              on_clock_change=False),
-                post_callback=self.on_time_jump)
+            self.jump_handle = on_clock_update(self, self.on_time_jump)  # not a timer: see sim_clock
         else:
             self.create_timer(interval, self.on_frame)
         # while the frame loop waits for the balance offset, simulated time stands still (the lockstep):
@@ -256,11 +251,7 @@ class GaitGeneratorNode(Node):
 
     def on_time_jump(self, jump: TimeJump) -> None:
         """A /clock update: run the frame when one is due (a clock gone back starts the schedule again)."""
-        now = self.now()
-        if jump.delta.nanoseconds < 0 or self.frame_due is None or now > self.frame_due + self.frame_interval:
-            self.frame_due = now  # the first update, a clock gone back, or one that skipped frames
-        if now >= self.frame_due - 1e-9:
-            self.frame_due += self.frame_interval
+        if self.frames.due(self.now(), went_back=jump.delta.nanoseconds < 0):
             self.on_frame()
 
     def on_frame(self) -> None:

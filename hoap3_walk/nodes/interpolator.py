@@ -70,8 +70,7 @@ import rclpy
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock as RclpyClock
-from rclpy.clock import ClockType, JumpThreshold, TimeJump
-from rclpy.duration import Duration as RclpyDuration
+from rclpy.clock import ClockType, TimeJump
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
@@ -86,6 +85,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from hoap3_walk.model.joints import JOINT_NAMES, NUM_JOINTS, angles_to_encoder, encoder_to_angles, joint_table
 from hoap3_walk.nodes.convert import stamp
 from hoap3_walk.nodes.params import declare, refuse_non_finite
+from hoap3_walk.nodes.sim_clock import on_clock_update
 from hoap3_walk.nodes.spinning import spin
 from hoap3_walk.realtime import datalog
 from hoap3_walk.realtime.interpolator import StepInterpolator, Take
@@ -218,10 +218,7 @@ class Interpolator(Node):
         if self.get_parameter("use_sim_time").value:
             # Feed on every /clock update: the freshest view of the simulated time, and no timer that
             # would cost another turn of the executor per update.
-            self.jump_handle = self.get_clock().create_jump_callback(
-                JumpThreshold(min_forward=RclpyDuration(nanoseconds=1), min_backward=RclpyDuration(nanoseconds=-1),
-                              on_clock_change=False),
-                post_callback=self.on_time_jump)
+            self.jump_handle = on_clock_update(self, self.on_time_jump)
         else:
             self.create_timer(self.batch_ticks * self.tick, self.on_feed)
         self.get_logger().info(f"queue of {capacity} postures, batches of {self.batch_ticks} ticks of "
