@@ -167,7 +167,7 @@ def watch(world, start, goal, planned, args, out: Path, stop: threading.Event) -
     try:
         deadline = time.monotonic() + 180.0
         while not (seen["gait"].get("phase") == "standing" and client.service_is_ready()
-                   and outcome.follower.get("state")):
+                   and outcome.follower.get("state") and seen["pose"] is not None):
             if time.monotonic() > deadline or stop.is_set():
                 outcome.message = "the graph did not come up within 180 s (see graph.log)"
                 print(f"hoap3-walk demo: {outcome.message}")
