@@ -19,12 +19,19 @@ message becomes one `/tf` message of every movable joint (forward kinematics of
 `map -> odom` go to `/tf_static` (transient local, depth 1). Their stamps are the source messages'
 header stamps; their log and publish times those of the source message.
 
+The recorded subscriptions are not waited on by the executor: every `drain_period` (steady clock) the
+recorder takes whatever each one holds, message info included (DDS times and sequence numbers). The
+executor's wake-up per message cost some 300 µs of Python at the walking graph's 1,600 messages/s (half a
+core); draining costs a take call per message. (rclpy's EventsExecutor, which the other nodes use, drops
+the message info.)
+
 SIGINT and SIGTERM (rclpy's handlers shut the context down) end the recording with a complete file. An
 unwritable output or a full disk is logged as one clear error and the process exits with status 1.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib
 import sys
@@ -34,6 +41,9 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.callback_groups import CallbackGroup
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -93,6 +103,21 @@ def _stamp(header: Any) -> tuple[int, int]:
     return (int(header.stamp.sec), int(header.stamp.nanosec))
 
 
+class DrainedGroup(CallbackGroup):
+    """The callback group of the recorded subscriptions: the executor never takes them, `_drain` does."""
+
+    def can_execute(self, entity: Any) -> bool:
+        """Never: the executor leaves these subscriptions out of its wait set."""
+        return False
+
+    def beginning_execution(self, entity: Any) -> bool:
+        """Never starts a callback."""
+        return False
+
+    def ending_execution(self, entity: Any) -> None:
+        """Nothing to end."""
+
+
 class Recorder(Node):
     """Records topics into one MCAP file and adds /tf and /tf_static from joint_states and the tracked pose."""
 
@@ -113,8 +138,8 @@ class Recorder(Node):
             description="s between flushes to disk: the most a killed recorder loses",
             floating_point_range=[FloatingPointRange(from_value=0.05, to_value=5.0)])).value
         self.queue_depth = self.declare_parameter("queue_depth", 1000, ParameterDescriptor(
-            description="subscription queue depth (messages): 1000, as the executor takes one message per "
-                        "subscription per turn and after a stall the 200 Hz /clock overflowed 100",
+            description="subscription queue depth (messages): 1000, 5 s of a 200 Hz topic for a recorder that "
+                        "stalls (after a stall the 200 Hz /clock overflowed 100)",
             integer_range=[IntegerRange(from_value=1, to_value=10000, step=1)])).value
         compression = self.declare_parameter("compression", "auto", ParameterDescriptor(
             description="chunk compression: auto (lz4 if installed, else zstd, else none), lz4, zstd or none")).value
@@ -147,8 +172,13 @@ class Recorder(Node):
             if self._tf is not None:
                 self.writer.add_topic(TF_TOPIC, TF_TYPE, [TF_QOS])
                 self.writer.add_topic(TF_STATIC_TOPIC, TF_TYPE, [TF_STATIC_QOS])
+        drain_period = self.declare_parameter("drain_period", 0.01, ParameterDescriptor(
+            description="s (steady clock) between takes of every recorded subscription's queue",
+            floating_point_range=[FloatingPointRange(from_value=0.001, to_value=0.1)], read_only=True)).value
+        self._undrained = DrainedGroup()
         self.create_timer(discovery, self._discover)
         self.create_timer(min(flush_period, 0.25), self._tick)
+        self.create_timer(drain_period, self._drain, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording to {self.writer.path} ({self.writer.compression or 'no'} compression)")
         self._discover()
 
@@ -219,7 +249,8 @@ class Recorder(Node):
                 return
             self._recording[name] = self.create_subscription(
                 cls, name, functools.partial(self._on_message, name), request_qos(offered, self.queue_depth),
-                raw=True)
+                raw=True, callback_group=self._undrained,
+                event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
             self.get_logger().info(f"recording {name} [{types[0]}]")
 
     def _ignore(self, name: str, reason: str) -> None:
@@ -308,6 +339,16 @@ class Recorder(Node):
         self._static_written = False  # the fixed joints may have changed: write /tf_static again
         self.get_logger().info(f"/tf now from {self.description_topic} (robot {model.urdf.name!r})")
 
+    def _drain(self) -> None:
+        """Take every message waiting in the recorded subscriptions, with its info, and write it."""
+        for name, subscription in list(self._recording.items()):
+            for _ in range(self.queue_depth):  # at most a full queue per turn: the other topics get theirs
+                with subscription.handle:
+                    taken = subscription.handle.take_message(subscription.msg_type, True)
+                if taken is None:
+                    break
+                self._on_message(name, *taken)
+
     def _tick(self) -> None:
         if self.error is None:
             try:
@@ -324,6 +365,9 @@ class Recorder(Node):
 
     def close(self) -> int:
         """Finish the file (metadata, summary, footer). Returns the exit status: 0, or 1 after an error."""
+        if not self.writer.closed and self.error is None:
+            with contextlib.suppress(Exception):  # what is still queued, if the middleware still serves it
+                self._drain()
         if not self.writer.closed:
             try:
                 self.writer.close()
