@@ -337,11 +337,29 @@ def test_a_posture_with_a_start_time_waits_for_it_and_a_late_one_still_ends_on_t
     interpolator.next_counts(15, time=1.105)
     interpolator.next_counts(25, time=1.120)
     (event,) = interpolator.pop_events()
-    assert event.steps == 20 and interpolator.late == 1  # its end has passed too: full length, not a jerk
+    assert event.steps == 10 and interpolator.late == 1  # its end has passed too: half its length, not a jerk
     q.push(start, duration=0.020, start_time=1.140)
     interpolator.next_counts(10, time=1.145)
     (event,) = interpolator.pop_events()
     assert event.steps == 15 and interpolator.late == 2  # 5 ms late: 15 ticks, so it ends at 1.160 as planned
+
+
+def test_a_backlog_of_late_postures_is_worked_off_back_onto_the_planned_timeline():
+    """Postures queued 100 ms behind (an interpolator that started late): the motion lags, then catches up."""
+    q = PostureQueue(64, LOWER, UPPER)
+    interpolator = StepInterpolator(q, tick=0.001)
+    interpolator.start(stance_angles())
+    for k in range(30):  # a 10 ms move each, planned from 1.000 s to 1.300 s
+        angles = stance_angles()
+        angles[JOINT_NAMES.index("r_shoulder_pitch")] = -0.01 * k
+        q.push(angles, duration=0.010, start_time=1.000 + 0.010 * k)
+    interpolator.next_counts(200, time=1.100)  # 1.100 to 1.300 s: the first move is 100 ms behind its plan
+    events = interpolator.pop_events()
+    assert len(events) == 30 and min(e.steps for e in events) >= 5  # never faster than twice the planned pace
+    assert events[0].steps == 5  # 100 ms behind: twice the pace...
+    assert (events[-1].tick, events[-1].steps) == (190, 10)  # ...until back on time: 1.290 s to 1.300 s
+    assert interpolator.late < 30
+    assert interpolator.held_ticks == 0
 
 
 @pytest.mark.parametrize("start_time", [math.nan, math.inf, -0.5])

@@ -14,8 +14,9 @@ each tick lasts `tick`. A move that is due later is waited for, holding the post
 its end has not) is made faster so that it still ends at start + duration: after a hiccup the motion
 is back on its planned timeline within one posture, and whatever reads the plan's times (a
 balance controller comparing its references with the measured CoP) stays exact. A move whose whole
-time has passed keeps its duration (squeezing it into one tick would jerk the robot): the timeline is
-then shifted by the delay.
+time has passed runs in half its duration (squeezing it into one tick would jerk the robot): a backlog
+of such moves, e.g. postures queued while the interpolator was starting, is worked off at twice the
+planned pace until the motion is back on the planned timeline, instead of lagging it for good.
 
 The interpolated commands are fractional encoder counts (the increment of a motor is rarely a whole
 number of pulses); the last tick of a move is exactly the target's whole counts. With an empty queue
@@ -147,7 +148,7 @@ class StepInterpolator:
         """Make `posture` the target of the next move, from the current (whole-count) posture.
 
         `now` (s) is when the move's first tick starts (NaN: no clock); a late move with a duration is
-        shortened so that it ends at its planned time.
+        shortened so that it ends at its planned time, one whose whole time has passed to half its length.
         """
         start = self._target
         diff = posture.counts - start
@@ -158,6 +159,8 @@ class StepInterpolator:
                 self.late += 1
                 if now < posture.start_time + posture.duration:
                     duration = posture.start_time + posture.duration - now
+                else:  # its whole time has gone: catch up at twice the pace
+                    duration = posture.duration / 2
             steps = duration_steps(duration, self.tick)
             step_size = max_diff / steps
         else:
