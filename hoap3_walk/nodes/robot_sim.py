@@ -189,6 +189,14 @@ class RobotSim(Node):
 
     def run(self) -> None:
         """Step the physics, apply one command per tick, publish the sensors when due, pace to the wall."""
+        try:
+            self._run()
+        except Exception:
+            if self.context.ok() and not self.stopping.is_set():
+                raise
+            # Ctrl-C shut the context down between a check and a publish: a normal end
+
+    def _run(self) -> None:
         batch = max(1, round(0.005 / self.physics_dt))
         pacer = WallPacer()
         while not self.stopping.is_set() and rclpy.ok():

@@ -51,7 +51,12 @@ def spin(node: Node, until: Future | None = None, kinds: tuple[str, ...] = EXECU
     executor.add_node(node)
     try:
         while node.context.ok() and (until is None or not until.done()):
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+            try:
+                executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+            except Exception:
+                if node.context.ok():
+                    raise
+                break  # Ctrl-C shut the context down while a message was being taken: a normal end
     finally:
         executor.remove_node(node)
         executor.shutdown(timeout_sec=1.0)
