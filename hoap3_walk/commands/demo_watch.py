@@ -23,6 +23,8 @@ from hoap3_walk.report.summary import base_footprint, goal_errors, path_deviatio
 from hoap3_walk.resources import urdf_path
 
 SAMPLE_PERIOD = 0.1  # s of simulated time between the robot states kept for the filmstrip and distances
+PLAN_ATTEMPTS = 3  # plan requests before giving the follower up
+FOLLOW_WAIT = 5.0  # s (wall) the follower has to start walking a plan
 
 
 @dataclass
@@ -181,22 +183,41 @@ def watch(world, start, goal, planned, args, out: Path, stop: threading.Event) -
         request.goal.pose.position.x, request.goal.pose.position.y = goal[0], goal[1]
         request.goal.pose.orientation.z, request.goal.pose.orientation.w = math.sin(goal[2] / 2), math.cos(goal[2] / 2)
         outcome.sim_start = now()
-        future = client.call_async(request)
-        deadline = time.monotonic() + 60.0
-        while not future.done() and time.monotonic() < deadline and not stop.is_set():
-            time.sleep(0.05)
-        answer = future.result() if future.done() and future.exception() is None else None
-        if answer is None:
-            if future.done():
-                outcome.message = "the plan request failed: the planner went away (see graph.log)"
-            elif stop.is_set():
-                outcome.message = "stopped before the planner answered"
-            else:
-                outcome.message = "the planner did not answer the plan request within 60 s (see graph.log)"
-            print(f"hoap3-walk demo: {outcome.message}")
-            return outcome
-        if not answer.plan.poses:
-            outcome.message = "the planner found no path (see graph.log)"
+        for attempt in range(1, PLAN_ATTEMPTS + 1):
+            future = client.call_async(request)
+            deadline = time.monotonic() + 60.0
+            while not future.done() and time.monotonic() < deadline and not stop.is_set():
+                time.sleep(0.05)
+            answer = future.result() if future.done() and future.exception() is None else None
+            if answer is None:
+                if future.done():
+                    outcome.message = "the plan request failed: the planner went away (see graph.log)"
+                elif stop.is_set():
+                    outcome.message = "stopped before the planner answered"
+                else:
+                    outcome.message = "the planner did not answer the plan request within 60 s (see graph.log)"
+                print(f"hoap3-walk demo: {outcome.message}")
+                return outcome
+            if not answer.plan.poses:
+                outcome.message = "the planner found no path (see graph.log)"
+                print(f"hoap3-walk demo: {outcome.message}")
+                return outcome
+            # The plan goes to the follower on the planner's latched `plan` topic; a follower whose
+            # subscription was not matched yet when it was published never sees it: ask again.
+            deadline = time.monotonic() + FOLLOW_WAIT
+            while time.monotonic() < deadline and not stop.is_set():
+                with lock:
+                    if outcome.follower.get("state", "idle") != "idle":
+                        break
+                time.sleep(0.05)
+            with lock:
+                taken = outcome.follower.get("state", "idle") != "idle"
+            if taken or stop.is_set():
+                break
+            print(f"hoap3-walk demo: the path follower did not take the plan within {FOLLOW_WAIT:g} s "
+                  f"(attempt {attempt} of {PLAN_ATTEMPTS})")
+        else:
+            outcome.message = f"the path follower took none of {PLAN_ATTEMPTS} plans (see graph.log)"
             print(f"hoap3-walk demo: {outcome.message}")
             return outcome
         print(f"hoap3-walk demo: walking {planned.length:.2f} m to {goal[:2]}")
