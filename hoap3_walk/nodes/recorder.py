@@ -31,7 +31,6 @@ unwritable output or a full disk is logged as one clear error and the process ex
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import importlib
 import sys
@@ -343,6 +342,8 @@ class Recorder(Node):
         """Take every message waiting in the recorded subscriptions, with its info, and write it."""
         for name, subscription in list(self._recording.items()):
             for _ in range(self.queue_depth):  # at most a full queue per turn: the other topics get theirs
+                if not self.context.ok():
+                    return  # shutting down (Ctrl-C): a take now would find the middleware gone
                 with subscription.handle:
                     taken = subscription.handle.take_message(subscription.msg_type, True)
                 if taken is None:
@@ -365,9 +366,6 @@ class Recorder(Node):
 
     def close(self) -> int:
         """Finish the file (metadata, summary, footer). Returns the exit status: 0, or 1 after an error."""
-        if not self.writer.closed and self.error is None:
-            with contextlib.suppress(Exception):  # what is still queued, if the middleware still serves it
-                self._drain()
         if not self.writer.closed:
             try:
                 self.writer.close()
