@@ -66,7 +66,11 @@ class Received:
         self.messages = []
         self.node = node
         self.topic = topic
-        node.create_subscription(msg_type, topic, self.messages.append, 50)
+        self.subscription = node.create_subscription(msg_type, topic, self.messages.append, 50)
+
+    def matched(self) -> bool:
+        """Whether DDS matched a publisher to this subscription (the graph may list it sooner)."""
+        return self.subscription.get_publisher_count() >= 1
 
     def last(self):
         return self.messages[-1] if self.messages else None
@@ -91,7 +95,7 @@ def test_tmux_keys_drive_cmd_vel_speeds_show_and_ctrl_c_restores_the_terminal(tm
     received = Received(node, Twist)
     pane = tmux(f"{executable('teleop_keyboard')}; echo EXIT=$?; stty -a; exec sleep 600")
     assert wait_until(lambda: "speed 0.0500 m/s  turn 0.3000 rad/s" in pane.screen(), 60), pane.screen()
-    assert wait_until(lambda: node.count_publishers("/cmd_vel") >= 1, 30)
+    assert wait_until(received.matched, 30)
     # raw mode while it runs, seen from outside the pane
     running = subprocess.run(["stty", "-a", "-F", pane.tty()], capture_output=True, text=True, timeout=10).stdout
     assert {"-icanon", "-echo", "-isig"} <= stty_flags(running)
@@ -128,7 +132,7 @@ def test_tmux_moving_command_is_repeated_and_stops_repeating_when_stopped(tmux, 
     received = Received(node, Twist)
     pane = tmux(f"{executable('teleop_keyboard')} --ros-args -p repeat_rate:=20.0; exec sleep 600")
     assert wait_until(lambda: "speed 0.0500" in pane.screen(), 60), pane.screen()
-    assert wait_until(lambda: node.count_publishers("/cmd_vel") >= 1, 30)
+    assert wait_until(received.matched, 30)
     pane.keys("l")
     assert wait_for_command(received, (0.0, 0.0, -0.3))
     count = len(received.messages)
@@ -202,7 +206,7 @@ def test_pty_stamped_twist_and_terminal_restored_after_a_signal(pty_node, listen
     teleop = pty_node("stamped:=true")
     assert wait_until(lambda: "speed 0.0500" in teleop.output, 60), teleop.output
     assert teleop.lflag() & RAW_OFF == 0  # raw while running
-    assert wait_until(lambda: node.count_publishers("/cmd_vel") >= 1, 30)
+    assert wait_until(received.matched, 30)
     os.write(teleop.master, b"U")
     assert wait_for_command(received, (0.05, 0.05, 0.0)), teleop.output
     assert received.last().header.frame_id == "base_link"
@@ -230,7 +234,7 @@ def test_pty_end_of_input_stops_and_quits(pty_node, listener):
     received = Received(node, Twist)
     teleop = pty_node()
     assert wait_until(lambda: "speed 0.0500" in teleop.output, 60), teleop.output
-    assert wait_until(lambda: node.count_publishers("/cmd_vel") >= 1, 30)
+    assert wait_until(received.matched, 30)
     os.write(teleop.master, b"i")
     assert wait_for_command(received, (0.05, 0.0, 0.0))
     os.write(teleop.master, b"\x04")  # Ctrl-D
@@ -250,7 +254,7 @@ def test_key_timeout_stops_a_robot_whose_keys_stopped(pty_node, listener):
     received = Received(node, Twist)
     teleop = pty_node("key_timeout:=0.3")
     assert wait_until(lambda: "speed 0.0500" in teleop.output, 60), teleop.output
-    assert wait_until(lambda: node.count_publishers("/cmd_vel") >= 1, 30)
+    assert wait_until(received.matched, 30)
     start = time.monotonic()
     os.write(teleop.master, b"i")
     assert wait_for_command(received, (0.05, 0.0, 0.0))
