@@ -95,16 +95,11 @@ def ros():
     from rclpy.executors import SingleThreadedExecutor
 
     rclpy.init()
-    # rmw_fastrtps destroys the context's DDS participant with its last node, and Fast DDS 2.14 can
-    # deadlock doing so while another process's endpoints go away (seen in CI: a test hung in
-    # DomainParticipant::set_listener): this node keeps the participant for the whole session.
-    anchor = rclpy.create_node("_test_session_anchor")  # hidden: graph checks skip it
     executor = SingleThreadedExecutor()  # much cheaper per message than the multi-threaded one
     thread = threading.Thread(target=executor.spin, daemon=True)
     thread.start()
     yield executor
     executor.shutdown()
-    anchor.destroy_node()
     rclpy.try_shutdown()
 
 
