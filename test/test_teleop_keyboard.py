@@ -257,7 +257,8 @@ def test_key_timeout_stops_a_robot_whose_keys_stopped(pty_node, listener):
     assert wait_until(received.matched, 30)
     start = time.monotonic()
     os.write(teleop.master, b"i")
-    assert wait_for_command(received, (0.05, 0.0, 0.0))
+    # the key's command, then the stop: both may have come by the time this looks (0.3 s apart)
+    assert wait_until(lambda: any(planar(m) == pytest.approx((0.05, 0.0, 0.0)) for m in received.messages), 15)
     assert wait_for_command(received, (0.0, 0.0, 0.0), timeout=15)
     assert time.monotonic() - start >= 0.3
     assert wait_until(lambda: "no key for 0.3 s: stopped" in teleop.output, 5)
