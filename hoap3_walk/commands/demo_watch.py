@@ -204,15 +204,14 @@ def watch(world, start, goal, planned, args, out: Path, stop: threading.Event) -
                 return outcome
             # The plan goes to the follower on the planner's latched `plan` topic; a follower whose
             # subscription was not matched yet when it was published never sees it: ask again.
-            deadline = time.monotonic() + FOLLOW_WAIT
-            while time.monotonic() < deadline and not stop.is_set():
+            def taken() -> bool:
                 with lock:
-                    if outcome.follower.get("state", "idle") != "idle":
-                        break
+                    return outcome.follower.get("state", "idle") != "idle"
+
+            deadline = time.monotonic() + FOLLOW_WAIT
+            while not taken() and time.monotonic() < deadline and not stop.is_set():
                 time.sleep(0.05)
-            with lock:
-                taken = outcome.follower.get("state", "idle") != "idle"
-            if taken or stop.is_set():
+            if taken() or stop.is_set():
                 break
             print(f"hoap3-walk demo: the path follower did not take the plan within {FOLLOW_WAIT:g} s "
                   f"(attempt {attempt} of {PLAN_ATTEMPTS})")
