@@ -4,6 +4,7 @@ The folded model must be the same rigid bodies: same frames, mass matrix, centre
 each FSR must read the contacts on its own pad; held commands are not resent and that changes nothing.
 """
 
+import math
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -15,7 +16,7 @@ from hoap3_walk.model.kinematics import RobotModel
 from hoap3_walk.model.urdf import UrdfError, load_urdf
 from hoap3_walk.resources import urdf_path
 from hoap3_walk.sim import robot as robot_module
-from hoap3_walk.sim.robot import FSR_LINKS, HoapSim, fold_fixed_links, stance_angles
+from hoap3_walk.sim.robot import FSR_LINKS, STOP_MARGIN, HoapSim, fold_fixed_links, stance_angles, with_mechanical_stops
 
 GRAVITY = 9.81
 
@@ -216,6 +217,44 @@ def test_set_command_still_refuses_bad_commands_after_a_held_one(sim):
     for bad in (np.full(21, np.nan), np.zeros(20), np.array([np.inf] + [0.0] * 20)):
         with pytest.raises(ValueError, match="finite joint angles"):
             sim.set_command(bad)
+
+
+def test_pybullet_stops_the_joints_at_the_manuals_limits_one_degree_beyond_the_urdfs(sim):
+    for joint, joint_id in zip(sim.joints, sim.joint_ids, strict=True):
+        info = pybullet.getJointInfo(sim.robot, joint_id, physicsClientId=sim.client)
+        assert info[8] == pytest.approx(joint.lower - STOP_MARGIN, abs=1e-12), joint.name
+        assert info[9] == pytest.approx(joint.upper + STOP_MARGIN, abs=1e-12), joint.name
+    assert sim.lower == pytest.approx([j.lower for j in sim.joints])  # commands are still clamped to the URDF's
+
+
+def test_a_joint_pushed_past_its_command_rests_on_the_stop_not_beyond():
+    sim = HoapSim()
+    try:
+        elbow = sim.joint_ids[JOINT_NAMES.index("l_elbow")]
+        upper = sim.upper[JOINT_NAMES.index("l_elbow")]  # 0: the arm hangs straight, at the URDF's limit
+        # the elbow's motor gives way (no torque) and 0.5 N*m bends it further open for half a second
+        pybullet.setJointMotorControl2(sim.robot, elbow, pybullet.VELOCITY_CONTROL, force=0.0,
+                                       physicsClientId=sim.client)
+        for _ in range(500):
+            pybullet.setJointMotorControl2(sim.robot, elbow, pybullet.TORQUE_CONTROL, force=0.5,
+                                           physicsClientId=sim.client)
+            sim.step()
+        angle = pybullet.getJointState(sim.robot, elbow, physicsClientId=sim.client)[0]
+        assert angle == pytest.approx(upper + STOP_MARGIN, abs=math.radians(0.2))
+    finally:
+        sim.close()
+
+
+def test_mechanical_stops_widen_only_revolute_limits():
+    text = ('<robot name="r"><link name="a"/><link name="b"/><link name="c"/>'
+            '<joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>'
+            '<limit lower="-1.0" upper="0.5" effort="1" velocity="2"/></joint>'
+            '<joint name="f" type="fixed"><parent link="b"/><child link="c"/></joint></robot>')
+    root = ET.fromstring(with_mechanical_stops(text, 0.1))
+    limit = root.find("joint[@name='j']/limit")
+    assert (float(limit.get("lower")), float(limit.get("upper"))) == pytest.approx((-1.1, 0.6))
+    assert (limit.get("effort"), limit.get("velocity")) == ("1", "2")
+    assert root.find("joint[@name='f']/limit") is None
 
 
 # --- bad URDFs ----------------------------------------------------------------------------------------

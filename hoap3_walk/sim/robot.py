@@ -32,6 +32,9 @@ GRAVITY = 9.81  # m/s^2
 FSR_SITES = ("front_outer", "front_inner", "back_outer", "back_inner")
 FSR_LINKS = tuple(f"{side}_fsr_{site}" for side in ("l", "r") for site in FSR_SITES)
 SOLE_FRICTION = 0.7  # hoap3_facts.md (MC)
+# The URDF's limits are the manual's minus 1 deg (hoap3_facts.md, MAN: "stay 1 deg inside"); the
+# mechanical stops, which pybullet simulates, are the manual's own.
+STOP_MARGIN = math.radians(1.0)  # rad
 
 
 @dataclass
@@ -251,6 +254,23 @@ def fold_fixed_links(model: UrdfModel, source: str, keep: Iterable[str] = ()
     return ET.tostring(root, encoding="unicode"), {name: place(name) for name in elements}
 
 
+def with_mechanical_stops(text: str, margin: float = STOP_MARGIN) -> str:
+    """The URDF text with every revolute joint's limits widened by `margin` (rad) on both sides.
+
+    Commands are clamped to the URDF's limits, so a joint reaches a stop only when something pushes it
+    past its command; at a limit (the arms hanging, the waist upright) it then rests 1 deg short of the
+    stop, as on the robot, and pybullet solves no joint-limit constraint row for it.
+    """
+    root = ET.fromstring(text)
+    for joint in root.iter("joint"):
+        limit = joint.find("limit")
+        if joint.get("type") != "revolute" or limit is None:
+            continue
+        limit.set("lower", repr(float(limit.get("lower", "0")) - margin))
+        limit.set("upper", repr(float(limit.get("upper", "0")) + margin))
+    return ET.tostring(root, encoding="unicode")
+
+
 @dataclass
 class FootContact:
     """What one foot senses: the four FSR normal forces (N) and the wrench (N, N*m) in its sole frame."""
@@ -276,7 +296,8 @@ class HoapSim:
             raise UrdfError(f"{self.urdf_path}: the simulated sensors need the links {missing}")
         # The FSR pads stay links of their own: pybullet's contact breaking threshold scales with the size of
         # a link's collision compound, so pads folded into one foot compound would touch down differently.
-        self._folded_urdf, self._frames_by_name = fold_fixed_links(model, self.urdf_path, keep=self.KEEP_LINKS)
+        folded, self._frames_by_name = fold_fixed_links(model, self.urdf_path, keep=self.KEEP_LINKS)
+        self._folded_urdf = with_mechanical_stops(folded)
         self._root_link = model.root
         self.rng = np.random.default_rng(self.config.seed)
         mode = pybullet.GUI if self.config.gui else pybullet.DIRECT
