@@ -35,6 +35,10 @@ FSR_PAD_RADIUS = 0.004  # E: the pads are what touches the floor; each reads the
 # E: a compliant pad (0.2 mm under a quarter of the body weight, about critically damped) stops the
 # contact chatter that rigid point contacts show in pybullet, which would swamp the CoP signal.
 PAD_STIFFNESS, PAD_DAMPING = 1e5, 1000.0  # N/m, N*s/m
+# No torsional friction at a pad: a 4 mm pad's patch would resist the foot's yaw by some 3 % of what the
+# four pads' lateral friction does 48 mm from the foot centre, and it would cost pybullet a solver row
+# per contact at every step.
+PAD_SPINNING_FRICTION = 0.0  # m
 FOOT_PLATE = (0.108, 0.073, 0.006)  # S: 108 x 73 mm (thickness 10 mm; 6 mm here so the pads protrude)
 FOOT_CENTRE = (0.014, 0.005)  # S/D: 14 mm forward, 5 mm outward of the ankle
 PLATE_LIFT = 0.0045  # E: the plate's underside sits this far above the floor when the pads touch it
@@ -118,7 +122,7 @@ class Urdf:
         if friction is not None:
             # pybullet reads contact parameters from this extension element.
             xml.append(f'    <contact><lateral_friction value="{friction}"/><rolling_friction value="0.0"/>'
-                       f'<spinning_friction value="0.001"/><stiffness value="{PAD_STIFFNESS:g}"/>'
+                       f'<spinning_friction value="{PAD_SPINNING_FRICTION:g}"/><stiffness value="{PAD_STIFFNESS:g}"/>'
                        f'<damping value="{PAD_DAMPING:g}"/></contact>')
         xml.append("  </link>")
         self.parts.append("\n".join(xml))

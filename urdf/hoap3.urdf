@@ -144,7 +144,7 @@
       <inertia ixx="1e-08" ixy="0" ixz="0" iyy="1e-08" iyz="0" izz="1e-08"/></inertial>
     <visual><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry><material name="dark"/></visual>
     <collision><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry></collision>
-    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0.001"/><stiffness value="100000"/><damping value="1000"/></contact>
+    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0"/><stiffness value="100000"/><damping value="1000"/></contact>
   </link>
   <joint name="r_fsr_front_outer_joint" type="fixed">
     <parent link="r_ankle"/><child link="r_fsr_front_outer"/>
@@ -155,7 +155,7 @@
       <inertia ixx="1e-08" ixy="0" ixz="0" iyy="1e-08" iyz="0" izz="1e-08"/></inertial>
     <visual><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry><material name="dark"/></visual>
     <collision><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry></collision>
-    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0.001"/><stiffness value="100000"/><damping value="1000"/></contact>
+    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0"/><stiffness value="100000"/><damping value="1000"/></contact>
   </link>
   <joint name="r_fsr_front_inner_joint" type="fixed">
     <parent link="r_ankle"/><child link="r_fsr_front_inner"/>
@@ -166,7 +166,7 @@
       <inertia ixx="1e-08" ixy="0" ixz="0" iyy="1e-08" iyz="0" izz="1e-08"/></inertial>
     <visual><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry><material name="dark"/></visual>
     <collision><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry></collision>
-    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0.001"/><stiffness value="100000"/><damping value="1000"/></contact>
+    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0"/><stiffness value="100000"/><damping value="1000"/></contact>
   </link>
   <joint name="r_fsr_back_outer_joint" type="fixed">
     <parent link="r_ankle"/><child link="r_fsr_back_outer"/>
@@ -177,7 +177,7 @@
       <inertia ixx="1e-08" ixy="0" ixz="0" iyy="1e-08" iyz="0" izz="1e-08"/></inertial>
     <visual><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry><material name="dark"/></visual>
     <collision><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry></collision>
-    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0.001"/><stiffness value="100000"/><damping value="1000"/></contact>
+    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0"/><stiffness value="100000"/><damping value="1000"/></contact>
   </link>
   <joint name="r_fsr_back_inner_joint" type="fixed">
     <parent link="r_ankle"/><child link="r_fsr_back_inner"/>
@@ -275,7 +275,7 @@
       <inertia ixx="1e-08" ixy="0" ixz="0" iyy="1e-08" iyz="0" izz="1e-08"/></inertial>
     <visual><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry><material name="dark"/></visual>
     <collision><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry></collision>
-    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0.001"/><stiffness value="100000"/><damping value="1000"/></contact>
+    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0"/><stiffness value="100000"/><damping value="1000"/></contact>
   </link>
   <joint name="l_fsr_front_outer_joint" type="fixed">
     <parent link="l_ankle"/><child link="l_fsr_front_outer"/>
@@ -286,7 +286,7 @@
       <inertia ixx="1e-08" ixy="0" ixz="0" iyy="1e-08" iyz="0" izz="1e-08"/></inertial>
     <visual><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry><material name="dark"/></visual>
     <collision><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry></collision>
-    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0.001"/><stiffness value="100000"/><damping value="1000"/></contact>
+    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0"/><stiffness value="100000"/><damping value="1000"/></contact>
   </link>
   <joint name="l_fsr_front_inner_joint" type="fixed">
     <parent link="l_ankle"/><child link="l_fsr_front_inner"/>
@@ -297,7 +297,7 @@
       <inertia ixx="1e-08" ixy="0" ixz="0" iyy="1e-08" iyz="0" izz="1e-08"/></inertial>
     <visual><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry><material name="dark"/></visual>
     <collision><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry></collision>
-    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0.001"/><stiffness value="100000"/><damping value="1000"/></contact>
+    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0"/><stiffness value="100000"/><damping value="1000"/></contact>
   </link>
   <joint name="l_fsr_back_outer_joint" type="fixed">
     <parent link="l_ankle"/><child link="l_fsr_back_outer"/>
@@ -308,7 +308,7 @@
       <inertia ixx="1e-08" ixy="0" ixz="0" iyy="1e-08" iyz="0" izz="1e-08"/></inertial>
     <visual><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry><material name="dark"/></visual>
     <collision><origin xyz="0 0 0.004" rpy="0 0 0"/><geometry><sphere radius="0.004"/></geometry></collision>
-    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0.001"/><stiffness value="100000"/><damping value="1000"/></contact>
+    <contact><lateral_friction value="0.7"/><rolling_friction value="0.0"/><spinning_friction value="0"/><stiffness value="100000"/><damping value="1000"/></contact>
   </link>
   <joint name="l_fsr_back_inner_joint" type="fixed">
     <parent link="l_ankle"/><child link="l_fsr_back_inner"/>
