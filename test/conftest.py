@@ -1,6 +1,7 @@
 """Test set-up shared by every test: a DDS domain of this run's own, discovery kept on this machine,
 and helpers to run real nodes (as `ros2 run` would) and listen to them over real DDS."""
 
+import faulthandler
 import os
 import signal
 import subprocess
@@ -20,6 +21,29 @@ settings.load_profile("shared_machine")
 os.environ["ROS_DOMAIN_ID"] = str(20 + os.getpid() % 200)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+
+
+# pytest-timeout (300 s a test, pyproject.toml) needs the GIL to act. Fast DDS 2.14 has been seen to deadlock
+# in a participant's destruction while holding it (README, "Known issues"), which would hang the run for
+# good: this watchdog is a C thread of faulthandler that needs no GIL; it prints every thread's stack
+# and ends the run with status 1.
+WATCHDOG_S = float(os.environ.get("HOAP3_TEST_WATCHDOG_S", "600"))  # s a test, fixtures included
+
+
+def _terminal_stderr(config) -> int:
+    """The run's own standard error: while pytest captures, fd 2 is its temporary file (saved fd here)."""
+    capture = getattr(config.pluginmanager.getplugin("capturemanager"), "_global_capturing", None)
+    saved = getattr(getattr(capture, "err", None), "targetfd_save", None)
+    return saved if isinstance(saved, int) else sys.__stderr__.fileno()
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    faulthandler.dump_traceback_later(WATCHDOG_S, exit=True, file=_terminal_stderr(item.config))
+    try:
+        yield
+    finally:
+        faulthandler.cancel_dump_traceback_later()
 
 
 def executable(name: str) -> str:
