@@ -15,6 +15,8 @@ one busy-loop and take nothing while another Python thread runs (as robot_sim's 
 
 from __future__ import annotations
 
+import time
+
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
@@ -22,6 +24,7 @@ from rclpy.task import Future
 
 EXECUTORS = ("events", "single")
 SPIN_TIMEOUT = 0.1  # s: how often the loop looks at the context and the future
+SIGNAL_HANDLING_TIMEOUT = 2.0  # s: longer only when rclpy's signal handlers are not installed
 
 
 def make_executor(kind: str, node: Node) -> Executor:
@@ -57,6 +60,24 @@ def spin(node: Node, until: Future | None = None, kinds: tuple[str, ...] = EXECU
                 if node.context.ok():
                     raise
                 break  # Ctrl-C shut the context down while a message was being taken: a normal end
+    except KeyboardInterrupt:
+        wait_for_signal_handling(node)
+        raise
     finally:
         executor.remove_node(node)
         executor.shutdown(timeout_sec=1.0)
+
+
+def wait_for_signal_handling(node: Node, timeout: float = SIGNAL_HANDLING_TIMEOUT) -> bool:
+    """After Ctrl-C, wait until rclpy's signal thread has shut the node's context down (at most `timeout` s).
+
+    Ctrl-C raises KeyboardInterrupt in the main thread at once, while rclpy's signal thread goes on to
+    trigger every executor's SIGINT guard condition and only then shuts the contexts down. An executor
+    shut down in between frees its guard condition under that thread, which then writes to freed
+    memory (rclpy 7.1.6; seen: the recorder ended by SIGSEGV after writing its file, 3 runs in 40).
+    Returns whether the context is down.
+    """
+    deadline = time.monotonic() + timeout
+    while node.context.ok() and time.monotonic() < deadline:
+        time.sleep(0.005)
+    return not node.context.ok()
