@@ -211,7 +211,7 @@ def test_pty_stamped_twist_and_terminal_restored_after_a_signal(pty_node, listen
     assert wait_for_command(received, (0.05, 0.05, 0.0)), teleop.output
     assert received.last().header.frame_id == "base_link"
     teleop.process.send_signal(stop_signal)
-    assert teleop.process.wait(timeout=30) == 0
+    assert teleop.process.wait(timeout=30) == 0, teleop.output
     assert termios.tcgetattr(teleop.slave) == teleop.cooked
 
 
@@ -238,7 +238,7 @@ def test_pty_end_of_input_stops_and_quits(pty_node, listener):
     os.write(teleop.master, b"i")
     assert wait_for_command(received, (0.05, 0.0, 0.0))
     os.write(teleop.master, b"\x04")  # Ctrl-D
-    assert teleop.process.wait(timeout=30) == 0
+    assert teleop.process.wait(timeout=30) == 0, teleop.output
     assert planar(received.last()) == (0.0, 0.0, 0.0)
 
 
