@@ -255,10 +255,19 @@ def test_key_timeout_stops_a_robot_whose_keys_stopped(pty_node, listener):
     teleop = pty_node("key_timeout:=0.3")
     assert wait_until(lambda: "speed 0.0500" in teleop.output, 60), teleop.output
     assert wait_until(received.matched, 30)
-    start = time.monotonic()
-    os.write(teleop.master, b"i")
-    # the key's command, then the stop: both may have come by the time this looks (0.3 s apart)
-    assert wait_until(lambda: any(planar(m) == pytest.approx((0.05, 0.0, 0.0)) for m in received.messages), 15)
+
+    def moved() -> bool:  # the key's command came; the stop 0.3 s later may have come too by now
+        return any(planar(m) == pytest.approx((0.05, 0.0, 0.0)) for m in received.messages)
+
+    # DDS matches the two ends one at a time: this subscription may know the publisher before the publisher
+    # knows it, and what is sent meanwhile is not delivered (volatile): once in CI none of one key's
+    # 0.3 s of commands came. So the key is pressed again (each press its own 0.3 s) until one arrives.
+    deadline = time.monotonic() + 30.0
+    while not moved() and time.monotonic() < deadline:
+        last_key = time.monotonic()
+        os.write(teleop.master, b"i")
+        wait_until(moved, 1.0)
+    assert moved(), teleop.output
     assert wait_for_command(received, (0.0, 0.0, 0.0), timeout=15)
-    assert time.monotonic() - start >= 0.3
+    assert time.monotonic() - last_key >= 0.3
     assert wait_until(lambda: "no key for 0.3 s: stopped" in teleop.output, 5)

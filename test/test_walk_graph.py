@@ -61,6 +61,11 @@ def graph(ros):
         process.stop()
 
 
+def outputs(processes, lines: int = 25) -> str:
+    """The last lines of every node's output, for a failure to name what the nodes saw."""
+    return "\n".join(f"--- {p.process.args[0].rsplit('/', 1)[-1]}:\n" + "".join(p.lines[-lines:]) for p in processes)
+
+
 def drive(node, publisher, twist, seconds, condition=None):
     """Publish `twist` at 20 Hz for `seconds` of simulated time (or until `condition()`)."""
     clock = node.get_clock()
@@ -83,12 +88,12 @@ def test_walks_over_dds_and_zero_velocity_returns_to_double_support_within_two_s
     processes, node, watcher, publisher = graph
     start_x = watcher.x()
     drive(node, publisher, forward(0.05), 30.0, lambda: int(watcher.latest_state().get("steps", "0")) >= 8)
-    assert int(watcher.latest_state()["steps"]) >= 8
+    assert int(watcher.latest_state()["steps"]) >= 8, outputs(processes)
     steps_at_stop = int(watcher.latest_state()["steps"])
     drive(node, publisher, Twist(), 10.0, lambda: watcher.latest_state().get("phase") == "standing")
     assert watcher.latest_state()["phase"] == "standing"
     assert int(watcher.latest_state()["steps"]) - steps_at_stop <= 2
-    assert min(watcher.heights()) > 0.2, "the robot fell"
+    assert min(watcher.heights()) > 0.2, "the robot fell\n" + outputs(processes)
     assert watcher.x() - start_x > 0.2
     assert all(p.process.poll() is None for p in processes)
 
@@ -106,6 +111,6 @@ def test_a_flood_of_bad_cmd_vel_neither_stops_the_node_nor_makes_the_robot_fall(
     drive(node, publisher, forward(0.05), 4.0)
     assert processes[2].wait_for_output("cmd_vel refused", 10)
     assert processes[2].process.poll() is None
-    assert min(watcher.heights()) > 0.2, "the robot fell"
+    assert min(watcher.heights()) > 0.2, "the robot fell\n" + outputs(processes)
     assert watcher.x() > start_x + 0.05, "the walk in progress stopped"
     drive(node, publisher, Twist(), 10.0, lambda: watcher.latest_state().get("phase") == "standing")
