@@ -183,6 +183,11 @@ def watch(world, start, goal, planned, args, out: Path, stop: threading.Event) -
         request.goal.pose.position.x, request.goal.pose.position.y = goal[0], goal[1]
         request.goal.pose.orientation.z, request.goal.pose.orientation.w = math.sin(goal[2] / 2), math.cos(goal[2] / 2)
         outcome.sim_start = now()
+
+        def taken() -> bool:  # the follower has taken a plan
+            with lock:
+                return outcome.follower.get("state", "idle") != "idle"
+
         for attempt in range(1, PLAN_ATTEMPTS + 1):
             future = client.call_async(request)
             deadline = time.monotonic() + 60.0
@@ -204,10 +209,6 @@ def watch(world, start, goal, planned, args, out: Path, stop: threading.Event) -
                 return outcome
             # The plan goes to the follower on the planner's latched `plan` topic; a follower whose
             # subscription was not matched yet when it was published never sees it: ask again.
-            def taken() -> bool:
-                with lock:
-                    return outcome.follower.get("state", "idle") != "idle"
-
             deadline = time.monotonic() + FOLLOW_WAIT
             while not taken() and time.monotonic() < deadline and not stop.is_set():
                 time.sleep(0.05)

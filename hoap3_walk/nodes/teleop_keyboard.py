@@ -28,7 +28,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 
 from hoap3_walk.nodes.params import declare
-from hoap3_walk.nodes.spinning import wait_for_signal_handling
+from hoap3_walk.nodes.spinning import spin
 from hoap3_walk.teleop.keyboard import HELP, KeyAction, KeyboardTeleop, Velocity
 from hoap3_walk.teleop.terminal import NotATerminalError, RawTerminal
 
@@ -140,19 +140,13 @@ def main(args: list[str] | None = None) -> int:
     try:
         with terminal:
             node = TeleopKeyboard(terminal)
-            rclpy.spin_until_future_complete(node, node.done)
-    except KeyboardInterrupt:
-        if node is not None:  # rclpy's signal thread shuts the context down a moment later: let it, first
-            wait_for_signal_handling(node)
-    except ExternalShutdownException:
+            # the standard executor, as before (the EventsExecutor was never tried with the terminal's timers)
+            spin(node, until=node.done, kinds=("single",))
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as error:  # out of range, or speeds above their limits
         rclpy.logging.get_logger("teleop_keyboard").fatal(str(error))
         status = 1
-    except Exception:
-        if rclpy.ok():
-            raise
-        # SIGINT or SIGTERM shut the context down under a publish: the normal end
     finally:
         if node is not None:
             sys.stdout.write("\n")
