@@ -95,3 +95,34 @@ def test_sim_health_counts_ticks_applied_held_and_dropped_and_a_fall_is_an_error
     )
     fallen = sim_health(0.006, 6, buffer, fallen=True)
     assert fallen.level is Level.ERROR and fallen.values["fallen"] == "true"
+
+
+def test_ticks_planned_for_a_time_the_robot_has_passed_are_dropped_the_rest_applied_on_their_time(buffer):
+    """A sender whose view of the clock is late loses those ticks rather than shifting its timeline."""
+    first = batch(10)
+    for k, posture in enumerate(first):
+        posture[0] = 0.001 * k  # which tick is which
+    result = buffer.add(first, wall=100.0, posture_now=stance_angles(), start=1.000, now=1.004)
+    assert (result.accepted, result.late, buffer.late) == (6, 4, 4)
+    assert buffer.next_tick()[0] == pytest.approx(0.004)  # the tick planned for 1.004 s, applied at 1.004 s
+    # the next batch is planned right after the first one (1.010 s): nothing late, 5 ticks still buffered
+    assert buffer.add(batch(10), wall=100.01, posture_now=stance_angles(), start=1.010, now=1.005).late == 0
+    assert len(buffer.ticks) == 15
+
+
+def test_a_batch_planned_wholly_in_the_past_is_dropped_and_starts_the_lockstep(buffer):
+    assert buffer.wait_time(BATCH, 100.0) == 0.0  # nobody drives the robot yet: it runs on
+    result = buffer.add(batch(10), wall=100.0, posture_now=stance_angles(), start=1.0, now=2.0)
+    assert (result.accepted, result.late, len(buffer.ticks)) == (0, 10, 0)
+    # a sender is there, late: the clock waits for it to catch up instead of running away from it
+    assert buffer.wait_time(BATCH, 100.5) == pytest.approx(2.5)
+
+
+@pytest.mark.parametrize(
+    "start, now",
+    [(None, 2.0), (3.0, 2.0), (1.0, None), (math.nan, 2.0), (math.inf, 2.0)],
+    ids=["unstamped", "planned ahead", "no clock", "NaN stamp", "infinite stamp"],
+)
+def test_unstamped_or_future_batches_are_applied_after_what_is_buffered(buffer, start, now):
+    result = buffer.add(batch(10), wall=100.0, posture_now=stance_angles(), start=start, now=now)
+    assert (result.accepted, result.late) == (10, 0)

@@ -10,6 +10,7 @@ import time
 
 import pytest
 from conftest import NodeProcess
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist
 
 from hoap3_walk.interfaces import convert
@@ -31,6 +32,14 @@ class Watch:
         self.lowest = math.inf
         node.create_subscription(GaitState, "gait/state", self.on_state, 100)
         node.create_subscription(PoseStamped, "tracking/robot_pose", self.on_pose, 100)
+        self.statuses: dict[str, str] = {}  # the latest status of each node, for a failure's message
+        for topic in ("interpolator/status", "robot_sim/status"):
+            node.create_subscription(DiagnosticArray, topic, lambda msg, t=topic: self.on_status(t, msg), 10)
+
+    def on_status(self, topic: str, msg: DiagnosticArray) -> None:
+        text = "; ".join(f"{v.key}={v.value}" for s in msg.status for v in s.values)
+        with self.lock:
+            self.statuses[topic] = text
 
     def on_state(self, msg: GaitState) -> None:
         phase = convert.phase_name(msg)
@@ -75,12 +84,13 @@ def test_cmd_vel_from_the_start_with_a_late_node_walks_off_without_a_fall(listen
     try:
 
         def outputs() -> str:  # each node's latest lines, read when the assertion fails (a fall's reason is there)
-            return "\n".join(p.output[-3000:] for p in processes)
+            return "\n".join([p.output[-6000:] for p in processes] + [f"{k}: {v}" for k, v in watch.statuses.items()])
 
-        walked = drive(lambda: watch.steps >= STEPS, 120)
-        assert walked, (watch.steps, watch.fallen(), outputs())
+        if not drive(lambda: watch.steps >= STEPS, 120):
+            pytest.fail(f"{watch.steps} steps, fallen: {watch.fallen()}\n{outputs()}")  # in full, not as a repr
         more = watch.steps + 2  # and it keeps its feet walking on
-        assert drive(lambda: watch.steps >= more, 60), (watch.steps, watch.fallen(), outputs())
+        if not drive(lambda: watch.steps >= more, 60):
+            pytest.fail(f"{watch.steps} steps, fallen: {watch.fallen()}\n{outputs()}")
     finally:
         for process in processes:
             process.stop()

@@ -3,7 +3,9 @@
 Owns time: steps pybullet in a thread of its own, one physics step per motor-board tick, paced by
 `realtime_factor` against the wall clock, and publishes `/clock`. Joint commands arrive in batches of
 per-tick postures (trajectory_msgs/JointTrajectory, one point per tick); each physics step applies
-the next one, and the last posture is held when commands stop.
+the next one, and the last posture is held when commands stop. A batch's `header.stamp` is the planned
+time of its first tick (0: right after what is queued); ticks planned for a time already passed are
+dropped (`ticks_late` in the status), so every tick is applied at the time it was made for.
 
 Sensors: `joint_states`, `imu/data_raw` (sensor_msgs/Imu), `foot_pressure` (hoap3_walk_msgs/
 FootPressure: the 8 FSR forces, N, stamped with the sample's simulated time), `l_foot/wrench` and
@@ -29,6 +31,7 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Header, String
@@ -157,7 +160,11 @@ class RobotSim(Node):
         self.lock = threading.Lock()
         self.arrived = threading.Condition()
         self.commands = CommandBuffer(
-            self.sim.lower, self.sim.upper, command_wait=command_wait, wait_for_commands=wait_for_commands
+            self.sim.lower,
+            self.sim.upper,
+            command_wait=command_wait,
+            wait_for_commands=wait_for_commands,
+            tick=self.physics_dt,
         )
         self.log_throttle = LogThrottle(period=2.0)  # each reason at most every 2 s
         self.add_post_set_parameters_callback(self.on_parameters_set)
@@ -228,8 +235,11 @@ class RobotSim(Node):
         order = [names.index(n) for n in JOINT_NAMES]
         postures = [np.asarray(point.positions, dtype=float) for point in msg.points]
         postures = [values[order] if values.shape == (NUM_JOINTS,) else values for values in postures]
-        with self.lock:
-            result = self.commands.add(postures, time.monotonic(), self.sim.joint_positions())
+        planned = Time.from_msg(msg.header.stamp).nanoseconds * 1e-9  # 0: right after what is buffered
+        with self.lock:  # between two step batches: sim.time is when the next buffered tick is applied
+            result = self.commands.add(
+                postures, time.monotonic(), self.sim.joint_positions(), start=planned or None, now=self.sim.time
+            )
         wall = time.monotonic()
         if result.refused and self.log_throttle.admit(result.refused, wall):
             self.get_logger().warn(f"joint_commands refused: {result.refused}")

@@ -11,6 +11,14 @@ which command each tick applies. The robot_sim node converts messages and runs t
   buffered) for up to `command_wait` s of wall time since the last arrival, instead of holding the
   posture because a process lagged; after that silence the controller has stopped, and the world runs
   on holding the last posture.
+- Planned time: a batch may say when its first tick is planned (JointTrajectory's header.stamp, in
+  simulated time; 0: right after what is buffered). Its ticks planned for a time the robot has passed are
+  dropped (and counted), so that every tick is applied at the time it was made for: a sender whose view of
+  the clock is late (messages take a while on a loaded machine; the robot runs on until the first commands
+  come) loses the ticks it was late for instead of shifting its whole timeline, and the clock it then sees
+  is the clock of its ticks. A late batch starts the lockstep as any other: the clock waits for the
+  sender. Ticks planned later than the end of the buffer are appended (a clock that went back, another
+  time base): the lockstep keeps them in order.
 - Reset: the buffer is cleared; for `reset_grace` s of wall time a batch that starts more than
   `reset_match` rad from the posture the robot was stood in was made for the fallen robot: dropped.
 """
@@ -40,6 +48,7 @@ class BatchResult:
     dropped: str | None = None  # ... or dropped (made before a reset)
     clamped: bool = False  # some values were beyond the joint limits and were clamped
     overflow: int = 0  # older ticks dropped to make room
+    late: int = 0  # ticks dropped because their planned time had passed
 
 
 @dataclass
@@ -51,6 +60,7 @@ class CommandBuffer:
     command_wait: float = 3.0  # s (wall)
     wait_for_commands: bool = True
     max_ticks: int = MAX_BUFFERED_TICKS
+    tick: float = 0.001  # s (simulated) that one command lasts: the physics step
     reset_grace: float = RESET_GRACE
     reset_match: float = RESET_MATCH
     ticks: deque = field(default_factory=deque)
@@ -58,11 +68,22 @@ class CommandBuffer:
     reset_wall: float = -math.inf  # wall time (s) of the last reset
     applied: int = 0
     dropped: int = 0
+    late: int = 0
 
-    def add(self, postures: list[np.ndarray], wall: float, posture_now: np.ndarray) -> BatchResult:
+    def add(
+        self,
+        postures: list[np.ndarray],
+        wall: float,
+        posture_now: np.ndarray,
+        start: float | None = None,
+        now: float | None = None,
+    ) -> BatchResult:
         """Buffer a batch of per-tick postures that came at wall time `wall` (s).
 
-        `posture_now`: the robot's joint angles (rad), to recognise a batch made before a reset.
+        `posture_now`: the robot's joint angles (rad), to recognise a batch made before a reset. `start` (s,
+        simulated): when the first posture is planned (None: right after what is buffered); `now` (s): the
+        simulated time at which the next tick applied starts. Postures planned before the end of what is
+        buffered are late: dropped (`BatchResult.late`).
         """
         for k, values in enumerate(postures):
             values = np.asarray(values, dtype=float)
@@ -79,17 +100,32 @@ class CommandBuffer:
             if gap > self.reset_match:
                 return BatchResult(dropped=f"made before the reset (they start {gap:.2f} rad from the robot's posture)")
             self.reset_wall = -math.inf
+        late = self._late_ticks(len(postures), start, now)
+        self.late += late
+        postures = postures[late:]
         clamped = [np.clip(np.asarray(q, dtype=float), self.lower, self.upper) for q in postures]
         result = BatchResult(
-            accepted=len(clamped), clamped=any(not np.array_equal(a, b) for a, b in zip(postures, clamped, strict=True))
+            accepted=len(clamped),
+            clamped=any(not np.array_equal(a, b) for a, b in zip(postures, clamped, strict=True)),
+            late=late,
         )
-        self.ticks.extend(clamped)
+        # Even a batch too late altogether starts the lockstep: the clock then stands still for the sender to
+        # catch up with it, where running on would keep every batch late on a machine slower than the lead.
         self.last_arrival = wall
+        self.ticks.extend(clamped)
         while len(self.ticks) > self.max_ticks:
             self.ticks.popleft()
             self.dropped += 1
             result.overflow += 1
         return result
+
+    def _late_ticks(self, count: int, start: float | None, now: float | None) -> int:
+        """How many of `count` ticks planned from `start` (s) come before the end of the buffer (from `now`)."""
+        if start is None or now is None or not (math.isfinite(start) and math.isfinite(now)):
+            return 0
+        end = now + len(self.ticks) * self.tick  # the time at which the first new tick would be applied
+        behind = round((end - start) / self.tick)
+        return min(count, max(0, behind))
 
     def reset(self, wall: float) -> None:
         """The robot was stood up again at wall time `wall` (s): forget the commands; start the grace."""
@@ -143,6 +179,7 @@ def sim_health(sim_time: float, ticks: int, buffer: CommandBuffer, fallen: bool)
         "ticks_applied": str(buffer.applied),
         "ticks_held": str(ticks - buffer.applied),
         "ticks_dropped": str(buffer.dropped),
+        "ticks_late": str(buffer.late),
         "commands_queued": str(len(buffer.ticks)),
         "fallen": format_value(fallen),
     }
