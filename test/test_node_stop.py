@@ -136,3 +136,38 @@ def test_a_stop_signal_lets_the_callback_in_progress_finish_before_the_node_stop
     lines = [line for line in process.output.splitlines() if line in ("begin", "end") or line.startswith("finished")]
     assert lines[-1] == f"finished after {lines.count('end')} callbacks", process.output
     assert lines.count("begin") == lines.count("end") >= 1, process.output  # the interrupted one ran to its end
+
+
+def test_a_cli_command_whose_teardown_hangs_ends_at_the_deadline_with_its_output(tmp_path):
+    """The inspecting verbs' node (`cli_node`) has the nodes' deadline: a teardown that hangs with the GIL
+    held ends the command with status 1 within STOP_DEADLINE, and what it printed before is not lost."""
+    script = tmp_path / "hanging_cli.py"
+    script.write_text(
+        textwrap.dedent("""
+        import argparse
+        import ctypes
+
+        from rclpy.node import Node
+
+        from hoap3_walk.commands.ros_node import cli_node
+
+
+        def hang(self):  # a mutex locked twice by its thread, through PyDLL so that the GIL stays held
+            libc, mutex = ctypes.PyDLL(None), ctypes.create_string_buffer(64)
+            libc.pthread_mutex_lock(mutex)
+            libc.pthread_mutex_lock(mutex)
+
+
+        Node.destroy_node = hang
+        with cli_node("hanging_cli", argparse.Namespace(spin_time=0.0, use_sim_time=False), discover=False):
+            print("the answer")  # stdout is a pipe: block-buffered, unwritten until flushed
+    """)
+    )
+    process = NodeProcess.of_command([sys.executable, str(script)])
+    try:
+        process.process.wait(timeout=60)  # start-up (imports, rclpy.init) and the deadline
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"the command still runs 60 s after it started:\n{process.output}")
+    assert process.process.returncode == 1, process.output
+    assert "the answer" in process.output, process.output
+    assert f"Timeout (0:00:0{int(STOP_DEADLINE)}" in process.output and "hang" in process.output, process.output

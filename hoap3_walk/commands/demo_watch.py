@@ -125,6 +125,7 @@ def watch(world, start, goal, planned, args, out: Path, stop: threading.Event) -
 
     from hoap3_walk.interfaces import convert
     from hoap3_walk.nodes.convert import matrix_from_pose, seconds
+    from hoap3_walk.nodes.run import teardown_deadline
     from hoap3_walk_msgs.msg import GaitState, PathFollowerStatus
 
     outcome = Outcome(tuple(start), tuple(goal))
@@ -284,7 +285,8 @@ def watch(world, start, goal, planned, args, out: Path, stop: threading.Event) -
         return outcome
     finally:
         outcome.sim_end = now() if not math.isnan(outcome.sim_start) else outcome.sim_start
-        executor.shutdown()
-        spinner.join(timeout=5.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
+        with teardown_deadline():  # the middleware's teardown can deadlock (README, "Known issues")
+            executor.shutdown(timeout_sec=1.0)
+            spinner.join(timeout=2.0)
+            node.destroy_node()
+            rclpy.try_shutdown()

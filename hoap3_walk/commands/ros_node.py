@@ -4,7 +4,8 @@ With the PyPI wheels there is no ros2cli daemon to keep the graph known, so each
 the node spins in a thread of its own for `--spin-time` seconds before it looks (ros2cli's `DirectNode`
 does the same with its default of 0.5 s; 1 s here, for loaded machines), and then on until it sees another
 node and what it sees of the graph (nodes and topics) stayed the same for `SETTLE` s, at most `MAX_SETTLE`
-s more (a busy machine's discovery has taken more than a second here).
+s more (a busy machine's discovery has taken more than a second here). Its teardown has the nodes' stop
+deadline (`nodes.run.STOP_DEADLINE`): a command is gone within it even if the middleware's teardown hangs.
 """
 
 from __future__ import annotations
@@ -47,6 +48,8 @@ def cli_node(name: str, args: argparse.Namespace, namespace: str = "", discover:
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
 
+    from hoap3_walk.nodes.run import teardown_deadline
+
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)  # Ctrl-C stays Python's KeyboardInterrupt
     node = Node(
         f"{name}_{threading.get_native_id()}",
@@ -64,10 +67,11 @@ def cli_node(name: str, args: argparse.Namespace, namespace: str = "", discover:
             settle(node)
         yield node
     finally:
-        executor.shutdown(timeout_sec=1.0)
-        thread.join(timeout=2.0)  # the spin loop has ended before the node goes
-        node.destroy_node()
-        rclpy.try_shutdown()
+        with teardown_deadline():  # the middleware's teardown can deadlock (README, "Known issues")
+            executor.shutdown(timeout_sec=1.0)
+            thread.join(timeout=2.0)  # the spin loop has ended before the node goes
+            node.destroy_node()
+            rclpy.try_shutdown()
 
 
 def settle(node, quiet: float = SETTLE, limit: float = MAX_SETTLE) -> None:

@@ -22,11 +22,12 @@ issues"), and a `ros2 run` user has no supervisor to kill what is left. So:
 
 from __future__ import annotations
 
+import contextlib
 import faulthandler
 import signal
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
 import rclpy
@@ -81,6 +82,25 @@ def arm_stop_deadline(deadline: float = STOP_DEADLINE) -> None:
     for signum in STOP_SIGNALS:
         signal.signal(signum, signal.SIG_IGN)
     faulthandler.dump_traceback_later(deadline, exit=True, file=sys.__stderr__)
+
+
+@contextlib.contextmanager
+def teardown_deadline(deadline: float = STOP_DEADLINE) -> Iterator[None]:
+    """A middleware teardown inside ends the process within `deadline` s if it hangs (stacks, status 1).
+
+    For processes that tear a node down and go on (a command's node): what they printed is flushed first
+    (the watchdog exits with `_exit`), stop signals are ignored meanwhile, and both are undone after it.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    handlers = {signum: signal.signal(signum, signal.SIG_IGN) for signum in STOP_SIGNALS}
+    faulthandler.dump_traceback_later(deadline, exit=True, file=sys.__stderr__)
+    try:
+        yield
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+        for signum, handler in handlers.items():
+            signal.signal(signum, handler)
 
 
 def run(
