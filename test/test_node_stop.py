@@ -165,9 +165,11 @@ def test_a_cli_command_whose_teardown_hangs_ends_at_the_deadline_with_its_output
     )
     process = NodeProcess.of_command([sys.executable, str(script)])
     try:
-        process.process.wait(timeout=60)  # start-up (imports, rclpy.init) and the deadline
+        process.process.wait(timeout=45)  # start-up (imports, rclpy.init) and the deadline
     except subprocess.TimeoutExpired:
-        pytest.fail(f"the command still runs 60 s after it started:\n{process.output}")
+        pytest.fail(f"the command still runs 45 s after it started:\n{process.output}")
+    finally:
+        process.stop(timeout=1.0)  # killed if it still hangs: nothing is left behind
     assert process.process.returncode == 1, process.output
     assert "the answer" in process.output, process.output
     assert f"Timeout (0:00:0{int(STOP_DEADLINE)}" in process.output and "hang" in process.output, process.output
