@@ -95,7 +95,7 @@ def _found(node, args) -> str | None:
     name = absolute_name(args.node_name)
     ok = wait_for(
         lambda: name in _node_names(node, args.include_hidden_nodes),
-        max(0.0, args.spin_time) + MAX_SETTLE + max(0, args.timeout),
+        max(0.0, args.spin_time) + MAX_SETTLE + max(0, getattr(args, "timeout", 0)),  # list has no --timeout
     )
     return name if ok else None
 
@@ -105,13 +105,13 @@ def run_list(args: argparse.Namespace) -> int | str:
     from rcl_interfaces.srv import DescribeParameters, ListParameters
 
     with cli_node("hoap3_walk_param", args) as node:
-        names = _node_names(node, args.include_hidden_nodes)
-        if args.node_name:
-            wanted = absolute_name(args.node_name)
-            if wanted not in names:
+        if args.node_name:  # waited for, as the other verbs about one node do
+            wanted = _found(node, args)
+            if wanted is None:
                 return "Node not found"
             names = [wanted]
         else:  # as ros2 param list: only the nodes that serve parameters (not, say, a CLI's own node)
+            names = _node_names(node, args.include_hidden_nodes)
             services = {name for name, _ in node.get_service_names_and_types()}
             names = [n for n in names if f"{n}/list_parameters" in services]
         pattern = re.compile(args.filter[0]) if args.filter else None
