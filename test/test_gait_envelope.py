@@ -8,13 +8,14 @@ import math
 import numpy as np
 import pytest
 
+from hoap3_walk.bench.teleop import twist_from_displacement
 from hoap3_walk.bench.walk import FAST_TIMING
 from hoap3_walk.gait.commands import Velocity, parameters_for
 from hoap3_walk.gait.envelope import Limit, VelocityEnvelope, parameters_within, walkable
 from hoap3_walk.gait.footsteps import closing_room, nominal_step
 from hoap3_walk.gait.generator import GaitGenerator
 from hoap3_walk.gait.parameters import GaitParameters
-from hoap3_walk.gait.planar import Pose2D
+from hoap3_walk.gait.planar import Pose2D, mean_yaw
 
 
 @pytest.fixture(scope="module")
@@ -146,3 +147,36 @@ def test_both_feet_of_a_pair_share_a_sideways_step_and_a_turn(turn):
         assert in_right.y - width == pytest.approx(0.02 - min(0.01, closing_room(width)))
         assert width + in_left.y == pytest.approx(min(0.01, closing_room(width)))
         assert (pair.x, pair.y) == pytest.approx((0.0, 0.02))
+
+
+def _footprint(feet: dict[str, Pose2D]) -> Pose2D:
+    left, right = feet["l"], feet["r"]
+    return Pose2D((left.x + right.x) / 2, (left.y + right.y) / 2, mean_yaw(left.yaw, right.yaw))
+
+
+@pytest.mark.parametrize(
+    "velocity",
+    [
+        Velocity(0.08, 0.0, 0.18),  # an arc: drifted outwards by 3 mm/s along the landed foot's heading
+        Velocity(0.08, 0.0, -0.18),
+        Velocity(0.047, 0.0113, -0.12),  # all three: 0.89 of the sideways speed
+        Velocity(0.0, 0.013, 0.14),
+        Velocity(-0.04, -0.017, 0.1),
+    ],
+)
+def test_nominal_steps_move_base_footprint_at_the_commanded_twist(velocity):
+    params = parameters_for(velocity, GaitParameters(**FAST_TIMING))
+    half = params.foot_width / 2
+    feet = {"l": Pose2D(0.0, half, 0.0), "r": Pose2D(0.0, -half, 0.0)}
+    support = "r" if params.lateral_step + params.turn_angle > 0 else "l"
+    footprints = []
+    for _ in range(26):
+        step = nominal_step(support, feet[support], params)
+        feet[step.side], support = step.pose, step.side
+        footprints.append(_footprint(feet))
+    start, end = footprints[5], footprints[25]  # 10 pairs, past the first step out of the stance
+    moved = start.relative(end)
+    achieved = twist_from_displacement(Pose2D(moved.x, moved.y, end.yaw - start.yaw), 20 * params.step_duration)
+    speed = math.hypot(velocity.vx, velocity.vy)
+    assert achieved.wz == pytest.approx(velocity.wz, rel=1e-6)
+    assert math.hypot(achieved.vx - velocity.vx, achieved.vy - velocity.vy) <= 0.02 * speed

@@ -92,8 +92,15 @@ def nominal_step(support_side: str, support: Pose2D, params: GaitParameters, fra
     # A turn pivots about the point between the feet, so that the feet stay at their width.
     half_width = params.foot_width / 2
     pivot = support.compose(Pose2D(0.0, sign * half_width, 0.0))
-    turned = pivot.compose(Pose2D(0.0, 0.0, fraction * turn))
-    target = turned.compose(Pose2D(fraction * params.step_length, sign * half_width + fraction * lateral, 0.0))
+    beside = pivot.compose(Pose2D(0.0, 0.0, fraction * turn)).compose(Pose2D(0.0, sign * half_width, 0.0))
+    # The step's displacement goes along the mean heading of the support and the landed foot. Two steps
+    # in a row then move base_footprint along the heading it has halfway through the step (the chord of
+    # a constant twist); along the landed foot's heading every turning step drifted sideways by
+    # vx sin(turn / 2) (an arc at 0.08 m/s and 0.18 rad/s by 3 mm/s).
+    forward, sideways = fraction * params.step_length, fraction * lateral
+    heading = support.yaw + fraction * turn / 2.0
+    c, s = math.cos(heading), math.sin(heading)
+    target = Pose2D(beside.x + c * forward - s * sideways, beside.y + s * forward + c * sideways, beside.yaw)
     return Footstep(swing, target)
 
 
