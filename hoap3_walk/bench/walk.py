@@ -4,9 +4,10 @@ Reference: a real HOAP-3 LIPM walking configuration (mc-hoap3) walks at about 0.
 
 The fastest stable forward speed is measured twice: as the robot walks (the §IV balance controllers
 on, from the FSRs, as the nodes run them: `max_stable_forward_speed_mps`) and open loop (the gait alone:
-`max_stable_forward_speed_open_loop_mps`). The candidates are the
-old default timing (0.5 of each step in double support, root at 0.225 m) and the fast one
-(`FAST_TIMING`: 0.4 s steps, 0.3 double support, root at 0.22 m).
+`max_stable_forward_speed_open_loop_mps`); so is the fastest turn on the spot that keeps 30 steps
+(`max_turn_rate_dps` at the fast timing with the controllers, `max_turn_rate_open_loop_dps`). The
+candidates are the old default timing (0.5 of each step in double support, root at 0.225 m) and the
+fast one (`FAST_TIMING`: 0.4 s steps, 0.3 double support, root at 0.22 m).
 
 The scenarios are the old timing's slow walks (open loop) and, with the balance controllers, issue 18's
 speeds at the fast timing (`fast_*`: 0.15 m/s forward, 0.03 m/s sideways, 0.3 rad/s turning, each
@@ -219,8 +220,13 @@ def run(args: argparse.Namespace) -> dict:
         turn_trials.append(
             walk_scenario(f"turn_{duration}", long_walk, turn_angle=math.radians(16.0), step_duration=duration)
         )
-    turn_trials.append(walk_scenario("turn_fast", long_walk, turn_angle=math.radians(20.0), **FAST_TIMING))
-    stable_turns = [t for t in turn_trials if stable(t, long_walk)]
+    for balance in (True,) if args.quick else (False, True):  # the quick mode: as the nodes walk only
+        name = f"turn_fast{'_balance' if balance else ''}"
+        turn_trials.append(
+            walk_scenario(name, long_walk, balance=balance, turn_angle=math.radians(20.0), **FAST_TIMING)
+        )
+    stable_turns = [t for t in turn_trials if stable(t, long_walk) and not t["balance"]]
+    stable_turns_closed = [t for t in turn_trials if stable(t, long_walk) and t["balance"]]
     placements = [s["foot_placement_rms_m"] for s in scenarios if not s["fell"]]
     fastest = max(stable_closed, key=lambda t: t["speed_mps"], default=None)
     result = {
@@ -230,7 +236,8 @@ def run(args: argparse.Namespace) -> dict:
         "max_stable_forward_speed_mps": fastest["speed_mps"] if fastest else 0.0,
         "max_stable_forward_speed_foot_placement_rms_m": fastest["foot_placement_rms_m"] if fastest else None,
         "max_stable_forward_speed_open_loop_mps": max((t["speed_mps"] for t in stable_open), default=0.0),
-        "max_turn_rate_dps": max((t["turn_rate_dps"] for t in stable_turns), default=0.0),
+        "max_turn_rate_dps": max((t["turn_rate_dps"] for t in stable_turns_closed), default=0.0),
+        "max_turn_rate_open_loop_dps": max((t["turn_rate_dps"] for t in stable_turns), default=0.0),
         "foot_placement_rms_m": max(placements, default=0.0),
         "reference_speed_mps": REFERENCE_SPEED,
         "steps_per_stability_trial": long_walk,
