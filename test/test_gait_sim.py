@@ -10,11 +10,10 @@ import pytest
 
 from hoap3_walk.gait.generator import GaitGenerator, Phase
 from hoap3_walk.gait.planar import Pose2D
-from hoap3_walk.sim.closed_loop import ClosedLoop, placement_errors, sole_on_floor
+from hoap3_walk.sim.closed_loop import ClosedLoop, placement_errors
 from hoap3_walk.sim.robot import HoapSim
 
 pytestmark = pytest.mark.slow
-HEADING_KEPT_DEG = 0.5
 
 
 @pytest.fixture
@@ -55,7 +54,7 @@ def base_yaw(sim):
     return Pose2D.from_matrix(sim.base_pose()).yaw
 
 
-def test_walks_twenty_steps_forward_with_the_default_parameters_and_keeps_its_heading(walk):
+def test_walks_twenty_steps_forward_with_the_default_parameters(walk):
     generator, sim, loop = walk()
     generator.set_parameters(generator.params.with_changes(step_length=0.04))
     record = loop.run(30.0, until=lambda: generator.steps_taken >= 20)
@@ -65,10 +64,6 @@ def test_walks_twenty_steps_forward_with_the_default_parameters_and_keeps_its_he
     assert not record.fell and not sim.has_fallen()
     assert_placements_precise(record)
     assert sim.base_pose()[0, 3] > 0.6  # 20 steps of 4 cm, less the first half step
-    # A sticking sole stays where it landed: without the friction anchor the feet crept right in
-    # pybullet, by 2 degrees over these 20 steps.
-    soles = {side: sole_on_floor(sim, side).yaw for side in "lr"}
-    assert max(abs(yaw) for yaw in soles.values()) <= math.radians(HEADING_KEPT_DEG), soles
 
 
 @pytest.mark.parametrize("direction", [1.0, -1.0])

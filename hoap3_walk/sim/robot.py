@@ -364,12 +364,6 @@ class HoapSim:
         self._sole_carriers = [self._frames["l_sole"][0], self._frames["r_sole"][0]]
         # pybullet link of each pad -> (foot, index in FSR_SITES)
         self._pads = {link_index[name]: (k // 4, k % 4) for k, name in enumerate(FSR_LINKS)}
-        # Bullet's friction acts on velocities only, so a foot in static contact creeps: the stance feet
-        # turned right by 9 mrad every pair of steps (the walk 0.011 rad/s off its heading, whatever the
-        # step length, in double support too). The friction anchor adds the positional correction that
-        # keeps a sticking contact where it touched down: 1 mrad a pair is left.
-        for link in self._pads:  # the pads are what touches the floor (the foot plates stay above it)
-            self._call(pybullet.changeDynamics, self.robot, link, frictionAnchor=1)
         self._bodies = sorted(set(link_index.values()))
         self._masses = np.array([self._call(pybullet.getDynamicsInfo, self.robot, i)[0] for i in self._bodies])
         # Passive joints (none today) and the default velocity motors would fight the position motors.
