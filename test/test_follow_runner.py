@@ -271,3 +271,18 @@ def test_health_is_ok_while_walking_a_warning_when_the_walk_failed_and_an_error_
     low = (0.3, 0.0, 0.1)
     failed.runner.on_robot_pose("map", low, (0.0, 0.0, 0.0, 1.0), failed.now, failed.wall)  # tracking saw the fall
     assert failed.runner.health().level is Level.WARN and "fell" in failed.runner.health().message
+
+
+def test_the_nodes_parameters_make_the_follower_and_set_while_running_reach_it():
+    from hoap3_walk.follow.node_parameters import PATH_FOLLOWER_PARAMETERS, apply, config_of, make_follower
+    from hoap3_walk.follow.runner import RunnerSettings
+
+    values = {spec.name: spec.default for spec in PATH_FOLLOWER_PARAMETERS}
+    follower, settings = make_follower(values)
+    assert settings == RunnerSettings() and (follower.lookahead, follower.stuck_steps) == (2, 8)
+    changed = {**values, "goal_tolerance": 0.05, "lookahead_steps": 4, "fall_height": 0.1, "max_step_length": 0.03}
+    apply(changed, follower, settings)
+    assert follower.config.goal_tolerance == 0.05 and follower.config.limits.forward == 0.03
+    assert follower.lookahead == 4 and settings.fall_height == 0.1
+    with pytest.raises(ValueError):
+        config_of({**values, "goal_tolerance": -1.0})

@@ -274,3 +274,34 @@ def test_the_odometry_pauses_at_a_fall_and_starts_again_with_the_walk(runner):
         runner.on_joint_states(joints, t)
     restarted = runner.on_clock(round(t + 0.005, 3), False, 1.0)
     assert runner.ready and restarted.odometry and restarted.odometry[0].footprint.distance(Pose2D()) < 1e-6
+
+
+def test_parameters_set_while_running_reach_the_walk_and_the_runner_and_others_are_ignored(runner):
+    runner.on_interpolator_feeding(True, 1.0, 0.0)
+    out = runner.set_parameters(
+        {"gait.step_duration": 0.4, "lead_time": 0.05, "cmd_timeout": 2.0, "use_sim_time": True}
+    )
+    assert runner.base.step_duration == 0.4 and out.envelopes and out.envelopes[0].step_duration == 0.4
+    assert runner.config.lead_time == 0.05 and runner.config.cmd_timeout == 2.0
+    assert not hasattr(runner.config, "use_sim_time")
+    assert runner.set_parameters({"balance_wait": 0.0}).envelopes == []  # not a gait parameter: the walk as it was
+    assert runner.config.balance_wait == 0.0 and runner.base.step_duration == 0.4
+
+
+def test_the_nodes_parameter_table_makes_the_default_runner_generator_and_gait():
+    from hoap3_walk.gait.generator import GeneratorConfig
+    from hoap3_walk.gait.node_parameters import (
+        GAIT_GENERATOR_PARAMETERS,
+        gait_parameters_of,
+        generator_config,
+        runner_config,
+    )
+
+    values = {spec.name: spec.default for spec in GAIT_GENERATOR_PARAMETERS}
+    assert runner_config(values) == RunnerConfig() and gait_parameters_of(values) == GaitParameters()
+    assert generator_config(values) == GeneratorConfig()
+    with pytest.raises(ValueError, match="com_reference must be 'static' or 'preview', not 'lipm'"):
+        generator_config({**values, "com_reference": "lipm"})
+    writable = {spec.name for spec in GAIT_GENERATOR_PARAMETERS if not spec.read_only}
+    assert {"lead_time", "max_feedback_age", "balance_wait", "cmd_timeout"} <= writable
+    assert all(spec.description for spec in GAIT_GENERATOR_PARAMETERS)

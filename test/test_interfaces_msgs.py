@@ -592,3 +592,47 @@ def test_the_walk_odometry_becomes_nav_msgs_odometry_with_its_frames_stamp_and_c
     assert np.array_equal(np.reshape(msg.twist.covariance, (6, 6)), estimate.twist_covariance)
     assert msg.pose.covariance[0] > 0 and msg.pose.covariance[35] > 0 and msg.twist.covariance[0] > 0
     assert (msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z) == estimate.twist
+
+
+def test_joint_commands_are_read_in_device_order_with_their_planned_start_and_bad_names_are_refused():
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    positions = np.linspace(-0.2, 0.2, 21)
+    msg = JointTrajectory(joint_names=list(reversed(JOINT_NAMES)))
+    msg.points = [JointTrajectoryPoint(positions=list(positions + k)) for k in range(3)]
+    msg.points.append(JointTrajectoryPoint(positions=[0.0] * 5))  # passed on: the buffer refuses it with its reason
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 2, 500_000_000
+    postures, start = convert.joint_commands_of(msg)
+    assert [p.tolist() for p in postures[:3]] == [(positions + k)[::-1].tolist() for k in range(3)]
+    assert postures[3].shape == (5,) and start == pytest.approx(2.5)
+    msg.header.stamp.sec = msg.header.stamp.nanosec = 0
+    assert convert.joint_commands_of(msg)[1] is None  # unstamped: right after what is queued
+    for names, reason in (
+        (list(JOINT_NAMES[:20]), "missing"),
+        ([*JOINT_NAMES[:20], JOINT_NAMES[0]], "repeated"),
+        ([*JOINT_NAMES[:20], "tail"], "unknown \\['tail'\\]"),
+    ):
+        with pytest.raises(ValueError, match=reason):
+            convert.joint_commands_of(JointTrajectory(joint_names=names))
+
+
+def test_joint_states_and_imu_samples_are_read_and_bad_ones_refused_with_the_reason():
+    from sensor_msgs.msg import Imu, JointState
+
+    positions = np.linspace(-0.3, 0.3, 21)
+    msg = JointState(name=list(reversed(JOINT_NAMES)), position=list(positions))
+    assert np.array_equal(convert.joint_angles_of(msg), positions[::-1])
+    for bad, reason in (
+        (JointState(name=list(JOINT_NAMES[:20]), position=list(positions[:20])), "missing"),
+        (JointState(name=list(JOINT_NAMES), position=list(positions[:5])), "5 positions for 21 names"),
+        (JointState(name=list(JOINT_NAMES), position=[math.nan, *positions[1:]]), "NaN or infinite positions"),
+    ):
+        with pytest.raises(ValueError, match=reason):
+            convert.joint_angles_of(bad)
+    imu = Imu()
+    imu.linear_acceleration.z, imu.angular_velocity.x = 9.81, 0.2
+    accel, gyro = convert.imu_of(imu)
+    assert accel.tolist() == [0.0, 0.0, 9.81] and gyro.tolist() == [0.2, 0.0, 0.0]
+    imu.angular_velocity.y = math.inf
+    with pytest.raises(ValueError, match="NaN or infinite values"):
+        convert.imu_of(imu)

@@ -468,7 +468,7 @@ CASES = [
         "world_file",
         str(DATA / "tiny_world.yaml"),
         ("/nonexistent/world.yaml",),
-        lambda n: n._world.bounds,
+        lambda n: n.service.world.bounds,
         core=lambda v: load_world(v or config_path("world.yaml")).bounds,
         baseline=plan_to_far_corner,
         expect=expect_small_room,

@@ -206,3 +206,19 @@ def test_health_is_stale_before_joint_states_a_warning_while_not_feeding_and_ok_
     assert feeding.values["ticks_sent"] == str(2 * BATCH) and float(feeding.values["lead_s"]) == pytest.approx(0.02)
     module.feed(1.005, 0.005, subscribed=False)
     assert module.health(1.005).message == "not feeding: robot_sim does not subscribe to joint_commands"
+
+
+def test_the_writable_parameters_change_the_running_module_and_the_rest_are_read_only():
+    from hoap3_walk.realtime.node_parameters import INTERPOLATOR_PARAMETERS
+
+    writable = {spec.name for spec in INTERPOLATOR_PARAMETERS if not spec.read_only}
+    assert writable == {"lead_batches", "max_lead_batches", "posture_wait", "default_step_size"}
+    module = started(make_module())
+    # posture_wait 0: never waits for postures but holds, so the lead shows at once
+    module.set_parameters({"lead_batches": 5, "max_lead_batches": 9, "posture_wait": 0.0, "default_step_size": 3.0})
+    assert (module.config.lead_batches, module.config.max_lead_batches, module.config.posture_wait) == (5, 9, 0.0)
+    assert module.interpolator.default_step_size == 3.0
+    # lead_batches is what the module sends ahead of the clock: five batches now
+    assert len(ticks([module.feed(1.0, 0.0, True)])[0]) == 5 * BATCH
+    module.set_parameters({"tick": 0.002, "use_sim_time": True})  # fixed, or not the module's: ignored
+    assert module.config.tick == TICK and module.config.lead_batches == 5

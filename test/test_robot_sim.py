@@ -163,7 +163,7 @@ def test_bad_commands_are_refused_with_a_reason_and_the_simulation_keeps_running
     publisher.publish(command(nan))
     wrong_length = JointTrajectory(joint_names=list(JOINT_NAMES), points=[JointTrajectoryPoint(positions=[0.0] * 5)])
     publisher.publish(wrong_length)
-    assert process.wait_for_output("need the 21 joints", 20), process.output
+    assert process.wait_for_output("must be the 21 HOAP-3 joints each once", 20), process.output
     assert process.wait_for_output("NaN or infinite", 20)
     assert process.wait_for_output("has 5 positions", 20)
     beyond = stance_angles()

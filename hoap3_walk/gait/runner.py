@@ -32,6 +32,7 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import Any
 
 import numpy as np
 
@@ -345,6 +346,17 @@ class GaitRunner:
                 )
             return out.extend(self.produce(now, wall))
         return Output()
+
+    def set_parameters(self, changes: dict[str, Any]) -> Output:
+        """Parameters changed while running (name -> value); those not the runner's are ignored.
+
+        `gait.<name>` ones go to the walk in progress (`set_base`); RunnerConfig's fields take effect at once.
+        """
+        gait = {name[len("gait.") :]: value for name, value in changes.items() if name.startswith("gait.")}
+        for name, value in changes.items():
+            if name in RunnerConfig.__dataclass_fields__:
+                setattr(self.config, name, value)
+        return self.set_base(self.base.with_changes(**gait)) if gait else Output()
 
     def set_base(self, base: GaitParameters) -> Output:
         """New `gait.*` parameters: they apply to the walk in progress, with the envelope of their timing.

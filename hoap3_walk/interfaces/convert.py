@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
@@ -21,6 +22,7 @@ from tf2_msgs.msg import TFMessage
 from hoap3_walk.bag.tf import Transform
 from hoap3_walk.balance.cop import FSR_ORDER
 from hoap3_walk.follow.follower import FollowState, FollowStatus
+from hoap3_walk.follow.runner import PlanPose, StatusReport
 from hoap3_walk.gait.commands import Velocity
 from hoap3_walk.gait.envelope import SIDEWAYS_FRACTIONS, EnvelopeResult, Limit, VelocityEnvelope
 from hoap3_walk.gait.footsteps import Footstep
@@ -486,6 +488,49 @@ def joint_names_problem(names: Sequence[str]) -> str | None:
     return f"joint_names must be the {NUM_JOINTS} HOAP-3 joints each once: " + ", ".join(parts)
 
 
+def joint_angles_of(msg: Any) -> np.ndarray:
+    """The 21 measured angles (rad) in device order of a sensor_msgs/JointState.
+
+    ValueError when the names are not the 21 joints each once, the positions are not one per name, or
+    one is NaN or infinite.
+    """
+    problem = joint_names_problem(msg.name)
+    if problem:
+        raise ValueError(problem)
+    if len(msg.position) != NUM_JOINTS:
+        raise ValueError(f"{len(msg.position)} positions for {NUM_JOINTS} names")
+    names = list(msg.name)
+    angles = np.asarray(msg.position, dtype=float)[[names.index(n) for n in JOINT_NAMES]]
+    if not np.all(np.isfinite(angles)):
+        raise ValueError("NaN or infinite positions")
+    return angles
+
+
+def imu_of(msg: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(accelerometer (m/s^2), gyro (rad/s)) of a sensor_msgs/Imu; ValueError for a NaN or infinite value."""
+    a, w = msg.linear_acceleration, msg.angular_velocity
+    accel, gyro = np.array([a.x, a.y, a.z]), np.array([w.x, w.y, w.z])
+    if not (np.all(np.isfinite(accel)) and np.all(np.isfinite(gyro))):
+        raise ValueError("NaN or infinite values")
+    return accel, gyro
+
+
+def joint_commands_of(msg: Any) -> tuple[list[np.ndarray], float | None]:
+    """(per-tick postures in device order (rad), planned time of the first (s) or None) of a JointTrajectory.
+
+    ValueError when the joint names are not the 21 joints each once. A point of another length is passed
+    on as it is: the command buffer refuses the batch with its own reason.
+    """
+    problem = joint_names_problem(msg.joint_names)
+    if problem:
+        raise ValueError(problem)
+    names = list(msg.joint_names)
+    order = [names.index(n) for n in JOINT_NAMES]
+    postures = [np.asarray(point.positions, dtype=float) for point in msg.points]
+    start = seconds_of(msg.header.stamp)  # 0: right after what is buffered
+    return [p[order] if p.shape == (NUM_JOINTS,) else p for p in postures], (start if start > 0 else None)
+
+
 def posture_target_of(msg: PostureTarget) -> tuple[np.ndarray, float | None, float | None, float | None]:
     """(angles in device order (rad), step size (pulses/tick) or None, duration (s) or None, start (s) or None).
 
@@ -624,6 +669,29 @@ def obstacles_of(msg: ObstacleArray, frame_id: str | None = None) -> list[world.
 
 
 # --- path follower, tf ----------------------------------------------------------------------------------------
+
+
+def follower_status_of_report(report: StatusReport) -> PathFollowerStatus:
+    """hoap3_walk_msgs/PathFollowerStatus of the follow runner's status report."""
+    return follower_status_msg(
+        report.status,
+        time=report.time,
+        path_length=report.path_length,
+        in_flight=report.in_flight,
+        refused=report.refused,
+    )
+
+
+def plan_poses_of(msg: Any) -> list[PlanPose]:
+    """The poses of a nav_msgs/Path as the follow runner takes them (checked there: frames, numbers)."""
+    return [
+        PlanPose(
+            s.header.frame_id,
+            (s.pose.position.x, s.pose.position.y, s.pose.position.z),
+            (s.pose.orientation.x, s.pose.orientation.y, s.pose.orientation.z, s.pose.orientation.w),
+        )
+        for s in msg.poses
+    ]
 
 
 def follower_status_msg(

@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 import numpy as np
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3, WrenchStamped
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import ColorRGBA
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
+from hoap3_walk.gait.footsteps import FOOT_LENGTH, FOOT_WIDTH, Footstep, foot_centre
+from hoap3_walk.model.joints import JOINT_NAMES
 from hoap3_walk.model.rotations import matrix_from_quaternion, quaternion_from_matrix
+from hoap3_walk.planning.navmesh import NavMesh
+from hoap3_walk.planning.planner import PlanResult
 
 
 def pose_from_matrix(transform: np.ndarray) -> Pose:
@@ -61,3 +68,111 @@ def obstacle_markers(world, time: Time) -> MarkerArray:
         marker.color.r, marker.color.g, marker.color.b, marker.color.a = 0.55, 0.45, 0.35, 1.0
         markers.markers.append(marker)
     return markers
+
+
+def pose_stamped(transform: np.ndarray, frame_id: str, time: Time) -> PoseStamped:
+    """geometry_msgs/PoseStamped of a 4x4 transform in `frame_id`."""
+    msg = PoseStamped(pose=pose_from_matrix(transform))
+    msg.header.stamp, msg.header.frame_id = time, frame_id
+    return msg
+
+
+def joint_state_msg(positions: np.ndarray, velocities: np.ndarray, efforts: np.ndarray, time: Time) -> JointState:
+    """sensor_msgs/JointState of the 21 joints in `JOINT_NAMES` order (rad, rad/s, N m)."""
+    msg = JointState(
+        name=list(JOINT_NAMES), position=positions.tolist(), velocity=velocities.tolist(), effort=efforts.tolist()
+    )
+    msg.header.stamp = time
+    return msg
+
+
+def imu_msg(accel: np.ndarray, gyro: np.ndarray, accel_std: float, gyro_std: float, time: Time) -> Imu:
+    """sensor_msgs/Imu in `imu_link` without an orientation estimate (orientation_covariance[0] = -1).
+
+    Accelerometer (m/s^2) and gyro (rad/s) with their white noise's variances on the diagonals.
+    """
+    msg = Imu()
+    msg.header.stamp, msg.header.frame_id = time, "imu_link"
+    msg.orientation_covariance[0] = -1.0
+    msg.linear_acceleration, msg.angular_velocity = vector3(accel), vector3(gyro)
+    for i in (0, 4, 8):
+        msg.linear_acceleration_covariance[i] = accel_std**2
+        msg.angular_velocity_covariance[i] = gyro_std**2
+    return msg
+
+
+def wrench_msg(force: np.ndarray, torque: np.ndarray, frame_id: str, time: Time) -> WrenchStamped:
+    """geometry_msgs/WrenchStamped (N, N m) in `frame_id`."""
+    msg = WrenchStamped()
+    msg.header.stamp, msg.header.frame_id = time, frame_id
+    msg.wrench.force, msg.wrench.torque = vector3(force), vector3(torque)
+    return msg
+
+
+def joint_commands_msg(start: Time, angles: np.ndarray, from_start: list[Duration]) -> JointTrajectory:
+    """trajectory_msgs/JointTrajectory of per-tick postures (rad, (n, 21) in device order) from `start`.
+
+    `from_start[j]` is point j's time_from_start: the end of the tick it is applied over.
+    """
+    msg = JointTrajectory(joint_names=list(JOINT_NAMES))
+    msg.header.stamp = start
+    msg.points = [
+        JointTrajectoryPoint(positions=row.tolist(), time_from_start=from_start[j]) for j, row in enumerate(angles)
+    ]
+    return msg
+
+
+def footprint_markers(landed: list[Footstep], planned: Footstep | None, time: Time) -> MarkerArray:
+    """Landed footsteps (grey) and the planned one (blue) as foot-sized boxes in `map`, after a DELETEALL."""
+    markers = MarkerArray(markers=[Marker(action=Marker.DELETEALL)])
+    shown = [("landed", step) for step in landed] + ([("planned", planned)] if planned is not None else [])
+    for i, (kind, step) in enumerate(shown):
+        marker = Marker(ns=kind, id=i, type=Marker.CUBE, action=Marker.ADD)
+        marker.header.stamp, marker.header.frame_id = time, "map"
+        marker.pose = pose_from_matrix(foot_centre(step.side, step.pose).matrix(0.002))
+        marker.scale.x, marker.scale.y, marker.scale.z = FOOT_LENGTH, FOOT_WIDTH, 0.004
+        marker.color.a = 0.8
+        marker.color.r, marker.color.g, marker.color.b = (0.2, 0.4, 1.0) if kind == "planned" else (0.5, 0.5, 0.5)
+        markers.markers.append(marker)
+    return markers
+
+
+def _marker(ns: str, kind: int, frame_id: str, time: Time, rgba: tuple[float, float, float, float]) -> Marker:
+    marker = Marker(ns=ns, id=0, type=kind, action=Marker.ADD)
+    marker.header.frame_id, marker.header.stamp = frame_id, time
+    marker.pose.orientation.w = 1.0
+    marker.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
+    return marker
+
+
+def plan_markers(result: PlanResult, mesh: NavMesh, frame_id: str, time: Time) -> MarkerArray:
+    """A plan's picture in `frame_id`, after a DELETEALL.
+
+    The free triangulation's edges (`triangulation`), the triangles the search expanded (`expanded`) and
+    the channel (`channel`), and the path (`path`) when there is one.
+    """
+    xy = mesh.vertices
+
+    def point(v: int, z: float = 0.0) -> Point:
+        return Point(x=float(xy[v, 0]), y=float(xy[v, 1]), z=z)
+
+    edges = _marker("triangulation", Marker.LINE_LIST, frame_id, time, (0.6, 0.6, 0.6, 1.0))
+    edges.scale.x = 0.005
+    for t in np.flatnonzero(mesh.free).tolist():
+        a, b, c = mesh.triangles[t].tolist()
+        edges.points += [point(a), point(b), point(b), point(c), point(c), point(a)]
+    out = MarkerArray(markers=[Marker(action=Marker.DELETEALL), edges])
+    for ns, triangles, rgba in (
+        ("expanded", sorted(set(result.expanded)), (0.95, 0.75, 0.2, 0.35)),
+        ("channel", result.channel, (0.3, 0.55, 0.9, 0.5)),
+    ):
+        area = _marker(ns, Marker.TRIANGLE_LIST, frame_id, time, rgba)
+        area.scale.x = area.scale.y = area.scale.z = 1.0
+        area.points = [point(v) for t in triangles for v in mesh.triangles[t].tolist()]
+        out.markers.append(area)
+    if result.ok:
+        line = _marker("path", Marker.LINE_STRIP, frame_id, time, (0.8, 0.1, 0.1, 1.0))
+        line.scale.x = 0.02
+        line.points = [Point(x=x, y=y, z=0.01) for x, y in result.path.tolist()]
+        out.markers.append(line)
+    return out

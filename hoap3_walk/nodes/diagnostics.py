@@ -37,3 +37,14 @@ def publish_diagnostics(node: Node, health: Callable[[], Health]) -> None:
 
     # A steady timer: a node whose simulated clock stopped must still say how it is.
     node.create_timer(PERIOD, publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
+def log_lines(node: Node, out: object) -> None:
+    """Log a core output's `infos`, `warnings` and `errors` (those it has), in that order."""
+    logger = node.get_logger()
+    for line in getattr(out, "infos", ()):
+        logger.info(line)
+    for line in getattr(out, "warnings", ()):
+        logger.warning(line)
+    for line in getattr(out, "errors", ()):
+        logger.error(line)

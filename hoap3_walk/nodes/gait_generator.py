@@ -38,26 +38,29 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool, Float64
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
 from hoap3_walk.gait.commands import Velocity
 from hoap3_walk.gait.envelope import VelocityEnvelope as Envelope
-from hoap3_walk.gait.footsteps import FOOT_LENGTH, FOOT_WIDTH, foot_centre
-from hoap3_walk.gait.generator import GaitGenerator, GeneratorConfig
-from hoap3_walk.gait.parameters import RANGES, GaitParameters
+from hoap3_walk.gait.generator import GaitGenerator
+from hoap3_walk.gait.node_parameters import (
+    GAIT_GENERATOR_PARAMETERS,
+    gait_parameters_of,
+    generator_config,
+    runner_config,
+)
 from hoap3_walk.gait.runner import (
     Footprints,
     GaitRunner,
     Output,
     PostureCommand,
-    RunnerConfig,
     StateReport,
 )
 from hoap3_walk.interfaces import convert
 from hoap3_walk.model.joints import JOINT_NAMES, joint_table
-from hoap3_walk.nodes.convert import matrix_from_pose, pose_from_matrix, seconds
-from hoap3_walk.nodes.diagnostics import publish_diagnostics
-from hoap3_walk.nodes.params import declare, refuse_non_finite
+from hoap3_walk.nodes.convert import footprint_markers, matrix_from_pose, seconds
+from hoap3_walk.nodes.diagnostics import log_lines, publish_diagnostics
+from hoap3_walk.nodes.params import declare_all, refuse_non_finite
 from hoap3_walk.nodes.qos import LATCHED
 from hoap3_walk.nodes.run import run
 from hoap3_walk.nodes.sim_clock import on_clock_update
@@ -73,84 +76,14 @@ class GaitGeneratorNode(Node):
 
     def __init__(self) -> None:
         super().__init__("gait_generator")
-        interval = declare(
-            self,
-            "frame_interval",
-            0.01,
-            "time between postures (s); the paper used 60 fps",
-            0.005,
-            0.05,
-            read_only=True,
-        )
-        mode = declare(
-            self,
-            "com_reference",
-            "preview",
-            "CoM reference: 'static' (the paper: over the support foot) or 'preview' (ZMP preview control)",
-            read_only=True,
-        )
-        self.stamped = declare(
-            self, "stamped", False, "cmd_vel is TwistStamped (Nav2 in Jazzy) instead of Twist", read_only=True
-        )
-        config = RunnerConfig(
-            lead_time=declare(
-                self,
-                "lead_time",
-                0.03,
-                "how far ahead of the simulated clock postures are sent (s): "
-                "the interpolator's queue absorbs scheduling hiccups",
-                0.0,
-                1.0,
-            ),
-            max_feedback_age=declare(
-                self,
-                "max_feedback_age",
-                0.06,
-                "balance offsets older than this (s of sim "
-                "time, counted to when the posture is reached) are not applied; at least a "
-                "frame and a sensor period plus margins, or every posture would wait",
-                0.04,
-                1.0,
-            ),
-            balance_wait=declare(
-                self,
-                "balance_wait",
-                1.0,
-                "lockstep with balance_controller: while it runs, a "
-                "posture waits for an offset measured at most max_feedback_age before it is "
-                "reached, for up to this wall time (s; then the gait goes on open loop); 0: never "
-                "wait",
-                0.0,
-                10.0,
-            ),
-            cmd_timeout=declare(self, "cmd_timeout", 0.5, "seconds without cmd_vel before the robot stops", 0.05, 10.0),
-            wait_for_interpolator=declare(
-                self,
-                "wait_for_interpolator",
-                True,
-                "start the walk's timeline only once interpolator/feeding says the interpolator feeds robot_sim",
-                read_only=True,
-            ),
-        )
-        defaults = GaitParameters()
-        for name, bounds in RANGES.items():
-            declare(
-                self,
-                f"gait.{name}",
-                float(getattr(defaults, name)),
-                f"{bounds.description} ({bounds.unit})",
-                bounds.low,
-                bounds.high,
-            )
+        values = declare_all(self, GAIT_GENERATOR_PARAMETERS)
         self.add_on_set_parameters_callback(refuse_non_finite)
-        if mode not in ("static", "preview"):
-            raise ValueError(f"com_reference must be 'static' or 'preview', not {mode!r}")
-        base = self.gait_parameters()
-        generator = GaitGenerator(GeneratorConfig(frame_interval=interval, com_reference=mode), base)
+        self.stamped = values["stamped"]
+        base = gait_parameters_of(values)
+        generator = GaitGenerator(generator_config(values), base)  # raises on a bad com_reference
         table = joint_table(urdf_path())
-        self.runner = GaitRunner(
-            generator, base, config, np.array([j.lower for j in table]), np.array([j.upper for j in table])
-        )
+        limits = np.array([j.lower for j in table]), np.array([j.upper for j in table])
+        self.runner = GaitRunner(generator, base, runner_config(values), *limits)
 
         twist_type = TwistStamped if self.stamped else Twist
         self.create_subscription(twist_type, "cmd_vel", self.on_cmd_vel, 10)
@@ -172,7 +105,7 @@ class GaitGeneratorNode(Node):
         if self.get_parameter("use_sim_time").value:
             self.jump_handle = on_clock_update(self, self.on_time_jump)  # not a timer: see sim_clock
         else:
-            self.create_timer(interval, self.on_frame)
+            self.create_timer(values["frame_interval"], self.on_frame)
         # while the frame loop waits for the balance offset, simulated time stands still (the lockstep):
         # a wall-clock check ends the wait
         self.create_timer(0.05, self.on_wait_check, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -181,19 +114,9 @@ class GaitGeneratorNode(Node):
 
     # --- parameters ---------------------------------------------------------------------------------
 
-    def gait_parameters(self, overrides: dict[str, float] | None = None) -> GaitParameters:
-        """The gait parameters of the node's `gait.*` parameters (with pending overrides)."""
-        values = {name: self.get_parameter(f"gait.{name}").value for name in RANGES}
-        values.update(overrides or {})
-        return GaitParameters(**values)
-
     def on_parameters(self, parameters: list[Parameter]) -> None:
         """Apply changed parameters: `gait.*` to the walk in progress, the others to the runner's config."""
-        if any(p.name.startswith("gait.") for p in parameters):
-            self.publish(self.runner.set_base(self.gait_parameters()))
-        for parameter in parameters:
-            if hasattr(self.runner.config, parameter.name):
-                setattr(self.runner.config, parameter.name, parameter.value)
+        self.publish(self.runner.set_parameters({p.name: p.value for p in parameters}))
 
     # --- inputs -------------------------------------------------------------------------------------
 
@@ -213,12 +136,7 @@ class GaitGeneratorNode(Node):
             self.publish_envelope(envelope)
         for estimate in out.odometry:
             self.odom_pub.publish(convert.odometry_msg(estimate, ODOM_FRAME, FOOTPRINT_FRAME))
-        for line in out.infos:
-            self.get_logger().info(line)
-        for line in out.warnings:
-            self.get_logger().warn(line)
-        for line in out.errors:
-            self.get_logger().error(line)
+        log_lines(self, out)
 
     def on_cmd_vel(self, msg) -> None:
         """Walk at the commanded velocity; bad commands are refused and change nothing."""
@@ -296,22 +214,9 @@ class GaitGeneratorNode(Node):
 
     def publish_footprints(self, footprints: Footprints) -> None:
         """Landed footprints (grey) and the planned one (blue) as foot-sized boxes in `map`."""
-        markers = MarkerArray()
-        stamp = self.get_clock().now().to_msg()
-        shown = [("landed", s) for s in footprints.landed]
-        if footprints.planned is not None:
-            shown.append(("planned", footprints.planned))
-        markers.markers.append(Marker(action=Marker.DELETEALL))
-        for i, (kind, step) in enumerate(shown):
-            centre = foot_centre(step.side, step.pose)
-            marker = Marker(ns=kind, id=i, type=Marker.CUBE, action=Marker.ADD)
-            marker.header.stamp, marker.header.frame_id = stamp, "map"
-            marker.pose = pose_from_matrix(centre.matrix(0.002))
-            marker.scale.x, marker.scale.y, marker.scale.z = FOOT_LENGTH, FOOT_WIDTH, 0.004
-            marker.color.a = 0.8
-            marker.color.r, marker.color.g, marker.color.b = (0.2, 0.4, 1.0) if kind == "planned" else (0.5, 0.5, 0.5)
-            markers.markers.append(marker)
-        self.footprints_pub.publish(markers)
+        self.footprints_pub.publish(
+            footprint_markers(footprints.landed, footprints.planned, self.get_clock().now().to_msg())
+        )
 
 
 def main(args: list[str] | None = None) -> int:

@@ -48,10 +48,8 @@ import functools
 import math
 import sys
 import time
-from dataclasses import replace
 
 import numpy as np
-from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType, TimeJump
@@ -62,20 +60,21 @@ from rclpy.qos import qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool, Header
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 from hoap3_walk.interfaces import convert
-from hoap3_walk.model.joints import JOINT_NAMES, NUM_JOINTS, angles_to_encoder, joint_table
-from hoap3_walk.nodes.convert import seconds, stamp
+from hoap3_walk.model.joints import NUM_JOINTS, angles_to_encoder, joint_table
+from hoap3_walk.nodes.convert import joint_commands_msg, seconds, stamp
 from hoap3_walk.nodes.diagnostics import TOPIC as DIAGNOSTICS
-from hoap3_walk.nodes.diagnostics import status_message
-from hoap3_walk.nodes.params import declare, refuse_non_finite
+from hoap3_walk.nodes.diagnostics import log_lines, status_message
+from hoap3_walk.nodes.params import declare_all, refuse_non_finite
 from hoap3_walk.nodes.qos import LATCHED
 from hoap3_walk.nodes.run import run
 from hoap3_walk.nodes.sim_clock import on_clock_update
 from hoap3_walk.realtime import datalog
 from hoap3_walk.realtime.module import Output, RealtimeConfig, RealtimeModule, Taken
-from hoap3_walk.realtime.posture_queue import MAX_STEP_SIZE, PostureQueue
+from hoap3_walk.realtime.node_parameters import INTERPOLATOR_PARAMETERS
+from hoap3_walk.realtime.posture_queue import PostureQueue
 from hoap3_walk.resources import urdf_path
 from hoap3_walk_msgs.msg import DataLog, FootPressure, PostureTarget
 
@@ -87,78 +86,29 @@ class Interpolator(Node):
 
     def __init__(self) -> None:
         super().__init__("interpolator")
-        tick = declare(
-            self,
-            "tick",
-            0.001,
-            "motor-board tick (s): one command per tick; equal to robot_sim's physics_dt",
-            1e-4,
-            1e-2,
-            read_only=True,
-        )
-        capacity = declare(
-            self,
-            "queue_capacity",
-            64,
-            "postures the circular queue holds; when full, the oldest is dropped (and counted)",
-            1,
-            100_000,
-            read_only=True,
-        )
-        batch_ticks = declare(self, "batch_ticks", 10, "ticks per joint_commands message", 1, 1000, read_only=True)
-        lead = declare(
-            self,
-            "lead_batches",
-            2,
-            "batches sent ahead of the simulated clock (more: fewer underruns on a loaded machine, more latency)",
-            1,
-            100,
-        )
-        most = declare(
-            self, "max_lead_batches", 8, "the lead grows by one batch per underrun up to this many batches", 1, 100
-        )
-        wait = declare(
-            self,
-            "posture_wait",
-            2.0,
-            "wall time (s) since the last posture during which an empty "
-            "queue waits for the next posture instead of holding the last one (the lockstep); 0 "
-            "always holds",
-            0.0,
-            10.0,
-        )
-        step = declare(
-            self,
-            "default_step_size",
-            10.0,
-            "step size (encoder pulses per tick) of postures that carry neither a step size nor a duration",
-            0.01,
-            MAX_STEP_SIZE,
-        )
-        urdf_file = declare(
-            self,
-            "urdf_file",
-            "",
-            "robot URDF for the joint limits; empty: the package's urdf/hoap3.urdf",
-            read_only=True,
-        )
+        values = declare_all(self, INTERPOLATOR_PARAMETERS)
+        tick, batch_ticks, capacity = values["tick"], values["batch_ticks"], values["queue_capacity"]
         self.add_on_set_parameters_callback(refuse_non_finite)
         if not self.get_parameter("use_sim_time").value:
             self.get_logger().warn("use_sim_time is false: commands are paced by the wall clock, not robot_sim's")
 
-        joints = joint_table(urdf_file or urdf_path())
+        joints = joint_table(values["urdf_file"] or urdf_path())
         queue = PostureQueue(capacity, np.array([j.lower for j in joints]), np.array([j.upper for j in joints]))
         config = RealtimeConfig(
-            tick=tick, batch_ticks=batch_ticks, lead_batches=lead, max_lead_batches=most, posture_wait=wait
+            tick=tick,
+            batch_ticks=batch_ticks,
+            lead_batches=values["lead_batches"],
+            max_lead_batches=values["max_lead_batches"],
+            posture_wait=values["posture_wait"],
         )
-        self.module = RealtimeModule(queue, config, step)
+        self.module = RealtimeModule(queue, config, values["default_step_size"])
         self.add_post_set_parameters_callback(self.on_parameters_set)
 
         self.fsr = np.full(NUM_FSR, math.nan)
         self.accel = np.full(3, math.nan)
         self.gyro = np.full(3, math.nan)
         self.encoder = np.full(NUM_JOINTS, math.nan)
-        self.from_start = [self.duration((j + 1) * tick) for j in range(batch_ticks)]
+        self.from_start = [convert.duration_msg((j + 1) * tick) for j in range(batch_ticks)]
 
         self.commands_pub = self.create_publisher(JointTrajectory, "joint_commands", 20)
         self.log_pub = self.create_publisher(DataLog, "data_log", 100)
@@ -208,12 +158,7 @@ class Interpolator(Node):
 
     def on_parameters_set(self, parameters: list[Parameter]) -> None:
         """Apply writable parameters (the ranges were checked by the descriptors)."""
-        module = self.module
-        for parameter in parameters:
-            if parameter.name == "default_step_size":
-                module.interpolator.default_step_size = parameter.value
-            elif parameter.name in ("posture_wait", "lead_batches", "max_lead_batches"):
-                module.config = replace(module.config, **{parameter.name: parameter.value})
+        self.module.set_parameters({p.name: p.value for p in parameters})
 
     def now(self) -> float:
         """The simulated time (s)."""
@@ -226,13 +171,7 @@ class Interpolator(Node):
     def publish(self, out: Output) -> None:
         """Publish the commands, data log records and feeding state of `out`, and log its lines."""
         for batch in out.batches:
-            msg = JointTrajectory(joint_names=list(JOINT_NAMES))
-            msg.header.stamp = stamp(batch.start)
-            msg.points = [
-                JointTrajectoryPoint(positions=row.tolist(), time_from_start=self.from_start[j])
-                for j, row in enumerate(batch.angles)
-            ]
-            self.commands_pub.publish(msg)
+            self.commands_pub.publish(joint_commands_msg(stamp(batch.start), batch.angles, self.from_start))
         if out.taken:
             self.read_sensors()
             now = self.now()
@@ -240,10 +179,7 @@ class Interpolator(Node):
                 self.publish_data_log(taken, now)
         if out.feeding is not None:
             self.feeding_pub.publish(Bool(data=out.feeding))
-        for line in out.infos:
-            self.get_logger().info(line)
-        for line in out.warnings:
-            self.get_logger().warn(line)
+        log_lines(self, out)
 
     # --- inputs ---------------------------------------------------------------------------------------
 
@@ -307,16 +243,10 @@ class Interpolator(Node):
 
     def on_joint_states(self, msg: JointState) -> None:
         """Keep the encoder values; while starting they start the interpolation."""
-        names = list(msg.name)
-        reason = convert.joint_names_problem(names)
-        if reason is None and len(msg.position) != NUM_JOINTS:
-            reason = f"{len(msg.position)} positions for {NUM_JOINTS} names"
-        if reason is None:
-            angles = np.asarray(msg.position, dtype=float)[[names.index(n) for n in JOINT_NAMES]]
-            if not np.all(np.isfinite(angles)):
-                reason = "NaN or infinite positions"
-        if reason is not None:
-            self.refuse("joint_states", reason)
+        try:
+            angles = convert.joint_angles_of(msg)
+        except ValueError as error:
+            self.refuse("joint_states", str(error))
             return
         self.encoder = angles_to_encoder(angles)
         if self.module.wants_joint_states:
@@ -324,12 +254,10 @@ class Interpolator(Node):
 
     def on_imu(self, msg: Imu) -> None:
         """Keep the latest accelerometer (m/s^2) and gyro (rad/s) values."""
-        a, w = msg.linear_acceleration, msg.angular_velocity
-        accel, gyro = np.array([a.x, a.y, a.z]), np.array([w.x, w.y, w.z])
-        if not (np.all(np.isfinite(accel)) and np.all(np.isfinite(gyro))):
-            self.refuse("imu/data_raw", "NaN or infinite values")
-            return
-        self.accel, self.gyro = accel, gyro
+        try:
+            self.accel, self.gyro = convert.imu_of(msg)
+        except ValueError as error:
+            self.refuse("imu/data_raw", str(error))
 
     def on_foot_pressure(self, msg: FootPressure) -> None:
         """Keep the latest 8 FSR forces (N)."""
@@ -339,12 +267,6 @@ class Interpolator(Node):
             self.refuse("foot_pressure", str(error))
 
     # --- output ---------------------------------------------------------------------------------------
-
-    @staticmethod
-    def duration(seconds: float) -> Duration:
-        """builtin_interfaces/Duration of a non-negative time in seconds."""
-        nanoseconds = round(seconds * 1e9)
-        return Duration(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
     def publish_data_log(self, taken: Taken, now: float) -> None:
         """The §VI data log record of a posture taken from the queue, with the latest sensor values."""

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+
+from hoap3_walk.parameter_spec import ParameterSpec
 
 
 def declare(
@@ -44,3 +47,16 @@ def refuse_non_finite(parameters: list[Parameter]) -> SetParametersResult:
 def fixed(description: str, reason: str, **fields: Any) -> ParameterDescriptor:
     """The descriptor of a read-only parameter, with the reason it is read-only after its description."""
     return ParameterDescriptor(description=f"{description} (read-only: {reason})", read_only=True, **fields)
+
+
+def declare_all(node: Node, specs: Iterable[ParameterSpec]) -> dict[str, Any]:
+    """Declare every parameter of `specs` (see `declare`); return their values by name."""
+    values = {}
+    for spec in specs:
+        read_only = spec.read_only or bool(spec.fixed_because)
+        if spec.string_array:
+            descriptor = ParameterDescriptor(description=spec.text, read_only=read_only)
+            values[spec.name] = node.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, descriptor).value
+        else:
+            values[spec.name] = declare(node, spec.name, spec.default, spec.text, spec.low, spec.high, read_only)
+    return values

@@ -21,9 +21,9 @@ own in flight: a new plan takes over after them. The behaviour: `hoap3_walk.foll
 
 from __future__ import annotations
 
-import math
 import sys
 import time
+from typing import Any
 
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
@@ -33,18 +33,15 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from hoap3_walk.follow.follower import PathFollower
-from hoap3_walk.follow.runner import FollowRunner, GaitView, Output, PlanPose, RunnerSettings, follow_config
-from hoap3_walk.follow.steps import FollowConfig
+from hoap3_walk.follow.node_parameters import PATH_FOLLOWER_PARAMETERS, apply, config_of, make_follower
+from hoap3_walk.follow.runner import FollowRunner, GaitView, Output
 from hoap3_walk.interfaces import convert
 from hoap3_walk.model.kinematics import RobotModel
-from hoap3_walk.nodes.diagnostics import publish_diagnostics
-from hoap3_walk.nodes.params import declare, refuse_non_finite
+from hoap3_walk.nodes.diagnostics import log_lines, publish_diagnostics
+from hoap3_walk.nodes.params import declare_all, refuse_non_finite
 from hoap3_walk.nodes.run import run
 from hoap3_walk.resources import urdf_path
 from hoap3_walk_msgs.msg import FootstepArray, GaitState, PathFollowerStatus
-
-CONFIG_PARAMETERS = ("goal_tolerance", "goal_heading_tolerance", "max_step_length", "max_turn", "max_offset")
 
 
 class PathFollowerNode(Node):
@@ -52,64 +49,10 @@ class PathFollowerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("path_follower")
-        declare(
-            self, "goal_tolerance", 0.02, "the goal is reached when base_footprint is this close to it (m)", 0.005, 0.2
-        )
-        declare(
-            self,
-            "goal_heading_tolerance",
-            math.radians(5.0),
-            "...and its heading this close to the goal heading (rad)",
-            0.005,
-            0.5,
-        )
-        declare(
-            self,
-            "max_step_length",
-            0.05,
-            "longest forward step relative to the support foot (m); the generator reaches 0.05",
-            0.005,
-            0.05,
-        )
-        declare(
-            self,
-            "max_turn",
-            math.radians(15.0),
-            "largest turn of one step (rad, the opening foot); the generator reaches 15 degrees",
-            0.02,
-            math.radians(15.0),
-        )
-        lookahead = declare(
-            self,
-            "lookahead_steps",
-            2,
-            "footsteps sent ahead of the one being taken; each is planned again from tracking when a step lands",
-            1,
-            6,
-        )
-        stuck = declare(
-            self, "stuck_steps", 8, "steps without getting closer to the goal before the walk is given up", 2, 100
-        )
-        declare(self, "max_offset", 0.3, "a robot farther than this from a new plan is not on it (m)", 0.01, 2.0)
-        settings = RunnerSettings(
-            fall_height=declare(
-                self, "fall_height", 0.12, "base_link below this height (m) means the robot fell", 0.0, 0.2
-            ),
-            standing_timeout=declare(
-                self,
-                "standing_timeout",
-                0.3,
-                "seconds of sim time standing with nothing landing before the footsteps in flight count as dropped",
-                0.05,
-                5.0,
-            ),
-        )
-        status_rate = declare(
-            self, "status_rate", 5.0, "path_follower/status publish rate (Hz, sim time)", 0.5, 50.0, read_only=True
-        )
+        values = declare_all(self, PATH_FOLLOWER_PARAMETERS)
         self.add_on_set_parameters_callback(refuse_non_finite)
         self.add_on_set_parameters_callback(self.on_parameters)
-        follower = PathFollower(self.follow_config({}), lookahead, stuck)
+        follower, settings = make_follower(values)
         self.runner = FollowRunner(RobotModel.from_urdf(urdf_path()), follower, settings)
         self.add_post_set_parameters_callback(self.on_parameters_set)
 
@@ -126,31 +69,25 @@ class PathFollowerNode(Node):
         self.create_subscription(GaitState, "gait/state", self.on_gait_state, 200)
         self.footsteps_pub = self.create_publisher(FootstepArray, "footsteps", 10)
         self.status_pub = self.create_publisher(PathFollowerStatus, "path_follower/status", 10)
-        self.create_timer(1.0 / status_rate, self.on_timer)
+        self.create_timer(1.0 / values["status_rate"], self.on_timer)
         publish_diagnostics(self, self.runner.health)
 
-    def follow_config(self, overrides: dict) -> FollowConfig:
-        """The follower's settings from the node's parameters (with pending overrides); ValueError if refused."""
-        values = {name: self.get_parameter(name).value for name in CONFIG_PARAMETERS}
-        values.update({k: v for k, v in overrides.items() if k in CONFIG_PARAMETERS})
-        return follow_config(**values)
+    def values(self, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+        """The node's parameter values (with pending overrides) by name."""
+        values = {spec.name: self.get_parameter(spec.name).value for spec in PATH_FOLLOWER_PARAMETERS}
+        return {**values, **(overrides or {})}
 
     def on_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Refuse settings the follower refuses (the ranges are the descriptors')."""
         try:
-            self.follow_config({p.name: p.value for p in parameters})
+            config_of(self.values({p.name: p.value for p in parameters}))
         except ValueError as error:
             return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
 
     def on_parameters_set(self, parameters: list[Parameter]) -> None:
         """Tolerances and limits apply from the next re-planning on; the fall height and timeout at once."""
-        follower, settings = self.runner.follower, self.runner.settings
-        follower.config = self.follow_config({})
-        follower.lookahead = self.get_parameter("lookahead_steps").value
-        follower.stuck_steps = self.get_parameter("stuck_steps").value
-        settings.fall_height = self.get_parameter("fall_height").value
-        settings.standing_timeout = self.get_parameter("standing_timeout").value
+        apply(self.values(), self.runner.follower, self.runner.settings)
 
     def now(self) -> float:
         """Simulated time (s)."""
@@ -161,32 +98,12 @@ class PathFollowerNode(Node):
         for frame, steps in out.footsteps:
             self.footsteps_pub.publish(convert.footstep_array(steps, frame, self.now()))
         for report in out.statuses:
-            self.status_pub.publish(
-                convert.follower_status_msg(
-                    report.status,
-                    time=report.time,
-                    path_length=report.path_length,
-                    in_flight=report.in_flight,
-                    refused=report.refused,
-                )
-            )
-        for line in out.infos:
-            self.get_logger().info(line)
-        for line in out.warnings:
-            self.get_logger().warn(line)
-        for line in out.errors:
-            self.get_logger().error(line)
+            self.status_pub.publish(convert.follower_status_of_report(report))
+        log_lines(self, out)
 
     def on_plan(self, msg: Path) -> None:
         """Follow a new plan (replacing the one being walked); an empty plan stops the walk."""
-        poses = [
-            PlanPose(
-                s.header.frame_id,
-                (s.pose.position.x, s.pose.position.y, s.pose.position.z),
-                (s.pose.orientation.x, s.pose.orientation.y, s.pose.orientation.z, s.pose.orientation.w),
-            )
-            for s in msg.poses
-        ]
+        poses = convert.plan_poses_of(msg)
         self.publish(self.runner.on_plan(msg.header.frame_id, poses, self.now(), time.monotonic()))
 
     def on_robot_pose(self, msg: PoseStamped) -> None:

@@ -26,7 +26,7 @@ fake clocks.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -143,6 +143,19 @@ class RealtimeModule:
         self.waiting = False  # the last feed stopped for want of a posture
         self.refusals = LogThrottle(REFUSAL_LOG_PERIOD, REFUSAL_LOGS_PER_SECOND)
         self.throttle = LogThrottle(per_second=1000)  # for the module's own repeated lines
+
+    def set_parameters(self, changes: dict[str, float]) -> None:
+        """Settings changed while running (name -> value): `default_step_size`, `posture_wait`, the lead limits.
+
+        Other names are not the module's and are ignored.
+        """
+        for name, value in changes.items():
+            if name == "default_step_size":
+                self.interpolator.default_step_size = float(value)
+            elif name == "posture_wait":
+                self.config = replace(self.config, posture_wait=float(value))
+            elif name in ("lead_batches", "max_lead_batches"):
+                self.config = replace(self.config, **{name: int(value)})
 
     @property
     def wants_joint_states(self) -> bool:

@@ -140,9 +140,13 @@ class CommandBuffer:
         fewer than `batch` ticks are buffered.
         """
         silence = wall - self.last_arrival
-        if self.wait_for_commands and len(self.ticks) < batch and silence < self.command_wait:
+        if self.wait_for_commands and not self.holds(batch) and silence < self.command_wait:
             return self.command_wait - silence
         return 0.0
+
+    def holds(self, batch: int) -> bool:
+        """True when `batch` ticks are buffered: a wait for them (`wait_time`) is over."""
+        return len(self.ticks) >= batch
 
     def next_tick(self) -> np.ndarray | None:
         """The command for the next physics tick, or None: hold the last one."""

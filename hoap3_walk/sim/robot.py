@@ -18,7 +18,7 @@ import math
 import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -432,6 +432,14 @@ class HoapSim:
             self.obstacles.append(body)
             bodies.append(body)
         return bodies
+
+    def reconfigure_sensors(self, config: SimConfig, reseed: bool = False) -> None:
+        """Take `config`'s IMU noise and biases, FSR noise and seed; `reseed` restarts the noise from the seed."""
+        self.config = replace(
+            self.config, imu_noise=config.imu_noise, fsr_noise_std=config.fsr_noise_std, seed=config.seed
+        )
+        if reseed:
+            self.rng = np.random.default_rng(self.config.seed)
 
     def reset(
         self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0, q: np.ndarray | None = None, height: float | None = None
