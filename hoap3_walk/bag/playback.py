@@ -12,6 +12,10 @@ from __future__ import annotations
 
 import math
 
+from hoap3_walk.bag.errors import BagError
+from hoap3_walk.bag.reader import BagReader
+from hoap3_walk.parameter_spec import ParameterSpec
+
 
 class PlaybackClock:
     """File time <-> wall time at `rate`, with pause, resume and steps."""
@@ -87,3 +91,54 @@ class PlaybackClock:
             return False
         self.steps += 1
         return True
+
+
+CLOCK_TOPIC = "/clock"
+PLAYBACK = "read at the start, it holds for the whole playback"
+
+
+def _for_the_playback(name: str, default: object, description: str, low=None, high=None) -> ParameterSpec:
+    """A player parameter read once at the start (None default: a string array, unset)."""
+    return ParameterSpec(name, default, description, low, high, fixed_because=PLAYBACK, string_array=default is None)
+
+
+PLAYER_PARAMETERS: tuple[ParameterSpec, ...] = (
+    _for_the_playback("file", "", "the MCAP file to play"),
+    ParameterSpec(
+        "rate",
+        1.0,
+        "playback speed factor (2: twice as fast)",
+        0.01,
+        100.0,
+        fixed_because="the playback's schedule is laid at the start",
+    ),
+    _for_the_playback("start_offset", 0.0, "s into the file to start from", 0.0, 1e6),
+    _for_the_playback("topics", None, "topics to play; empty: all"),
+    ParameterSpec("loop", False, "play again at the end; set false while playing: the pass in progress is the last"),
+    _for_the_playback("clock", False, "publish /clock from the file's log times (and drop a recorded /clock)"),
+    _for_the_playback("clock_rate", 100.0, "Hz of the published /clock", 1.0, 1000.0),
+    _for_the_playback("allow_truncated", False, "play the complete part of a file whose recorder was killed"),
+    _for_the_playback("wait_for_subscribers", False, "before playing, wait until every topic has a subscriber"),
+    _for_the_playback("wait_timeout", 10.0, "s to wait for subscribers at most", 0.0, 600.0),
+    ParameterSpec(
+        "start_paused",
+        False,
+        "start paused (~/resume or ~/toggle_paused plays, ~/play_next steps)",
+        fixed_because="the start; pause and resume with the services",
+    ),
+    _for_the_playback("progress", False, "show a progress bar of the file's seconds on the terminal"),
+)
+
+
+def topics_to_play(reader: BagReader, chosen: list[str], start_offset: float, clock: bool) -> list[str]:
+    """The recorded topics to play: `chosen` (empty: all) without /clock when the player makes its own.
+
+    BagError for a chosen topic the file does not have, or a start offset (s) past the file's end.
+    """
+    missing = sorted(set(chosen) - set(reader.topics))
+    if missing:
+        raise BagError(f"{reader.path}: has no topic {', '.join(missing)} (it has {', '.join(sorted(reader.topics))})")
+    if start_offset * 1e9 > reader.end_time - reader.start_time:
+        raise BagError(f"{reader.path}: start offset {start_offset} s is past its end ({reader.duration:.3f} s)")
+    wanted = chosen or sorted(reader.topics)
+    return [name for name in wanted if not (clock and name == CLOCK_TOPIC)]

@@ -303,7 +303,7 @@ def publisher_key(topic: str, data: bytes) -> str:
         return ""
     from rclpy.serialization import deserialize_message
 
-    from hoap3_walk.nodes.recorder import message_class
+    from hoap3_walk.nodes.qos import message_class
 
     type_name, node_of = PER_NODE_TOPICS[topic]
     return str(node_of(deserialize_message(data, message_class(type_name))))
@@ -332,7 +332,7 @@ class Witness:
 
         from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
-        from hoap3_walk.nodes.recorder import message_class, request_qos, to_core_qos
+        from hoap3_walk.nodes.qos import message_class, request_qos, to_core_qos
 
         for name, types in self.node.get_topic_names_and_types():
             if name in self._subscriptions or topic_or_service_is_hidden(name) or len(types) != 1:

@@ -133,7 +133,7 @@ def run_list(args: argparse.Namespace) -> int:
 
 
 def _message_class(type_name: str):
-    from hoap3_walk.nodes.recorder import message_class
+    from hoap3_walk.nodes.qos import message_class
 
     return message_class(type_name)
 

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from hoap3_walk.bag.errors import SchemaError
 from hoap3_walk.bag.qos import QosProfile
 from hoap3_walk.bag.schema import MessageDefinitions, full_type_name
+from hoap3_walk.parameter_spec import ParameterSpec
 
 SCHEMA_ENCODING = "ros2msg"
 MESSAGE_ENCODING = "cdr"
@@ -227,3 +228,23 @@ def client_message_problem(data: bytes) -> str | None:
     if data[0] != 0 or data[1] not in (0, 1):
         return f"the CDR encapsulation header {data[:4].hex()} is not plain CDR (00 00 or 00 01)"
     return None
+
+
+BRIDGE_PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec("port", 8765, "TCP port of the WebSocket server (0: any free port)", 0, 65535, True),
+    ParameterSpec("address", "127.0.0.1", "address to listen on (0.0.0.0: every interface)", read_only=True),
+    ParameterSpec("discovery_period", 1.0, "s (wall) between looks for new topics", 0.1, 30.0, True),
+    ParameterSpec("include_hidden", False, "also serve hidden topics (a name part starting with _)", read_only=True),
+    ParameterSpec("exclude", None, "topics never served", read_only=True, string_array=True),
+    ParameterSpec(
+        "queue_depth",
+        100,
+        "depth of each ROS subscription (messages): 1 s of a 100 Hz topic for a bridge that stalls on a busy machine",
+        1,
+        1000,
+        True,
+    ),
+    ParameterSpec(
+        "send_buffer", 1024, "messages buffered per client; a slow client loses the oldest data", 16, 100000, True
+    ),
+)

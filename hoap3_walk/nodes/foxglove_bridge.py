@@ -29,16 +29,15 @@ from typing import Any
 import foxglove
 from foxglove import Channel, Schema
 from foxglove.websocket import Capability
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from hoap3_walk.bag.schema import MessageDefinitions
 from hoap3_walk.diagnostics import Health, Level
 from hoap3_walk.live.bridge import (
+    BRIDGE_PARAMETERS,
     MESSAGE_ENCODING,
     SCHEMA_ENCODING,
     BridgeTopics,
@@ -49,8 +48,8 @@ from hoap3_walk.live.bridge import (
     client_message_problem,
 )
 from hoap3_walk.nodes.diagnostics import publish_diagnostics
-from hoap3_walk.nodes.params import declare
-from hoap3_walk.nodes.recorder import message_class, to_core_qos
+from hoap3_walk.nodes.params import declare_all
+from hoap3_walk.nodes.qos import message_class, to_core_qos
 from hoap3_walk.nodes.run import START_ERRORS, run
 from hoap3_walk.throttle import LogThrottle
 
@@ -89,56 +88,14 @@ class FoxgloveBridge(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("foxglove_bridge", **kwargs)
-        port = declare(
-            self, "port", 8765, "TCP port of the WebSocket server (0: any free port)", 0, 65535, read_only=True
-        )
-        address = self.declare_parameter(
-            "address",
-            "127.0.0.1",
-            ParameterDescriptor(description="address to listen on (0.0.0.0: every interface)", read_only=True),
-        ).value
-        discovery = declare(
-            self, "discovery_period", 1.0, "s (wall) between looks for new topics", 0.1, 30.0, read_only=True
-        )
-        include_hidden = self.declare_parameter(
-            "include_hidden",
-            False,
-            ParameterDescriptor(description="also serve hidden topics (a name part starting with _)", read_only=True),
-        ).value
-        exclude = (
-            self.declare_parameter(
-                "exclude",
-                Parameter.Type.STRING_ARRAY,
-                ParameterDescriptor(description="topics never served", read_only=True),
-            ).value
-            or []
-        )
-        depth = declare(
-            self,
-            "queue_depth",
-            100,
-            "depth of each ROS subscription (messages): 1 s of a 100 Hz "
-            "topic for a bridge that stalls on a busy machine",
-            1,
-            1000,
-            read_only=True,
-        )
-        backlog = declare(
-            self,
-            "send_buffer",
-            1024,
-            "messages buffered per client; a slow client loses the oldest data",
-            16,
-            100000,
-            read_only=True,
-        )
+        values = declare_all(self, BRIDGE_PARAMETERS)
         self.throttle = LogThrottle(period=2.0)
         self.definitions = MessageDefinitions()  # the installed .msg texts (AMENT_PREFIX_PATH), hoap3_walk_msgs too
         self.topics = BridgeTopics(
             self.definitions,
-            include_hidden=include_hidden,
-            exclude=[self.resolve_topic_name(t) for t in exclude if t],
-            depth=depth,
+            include_hidden=values["include_hidden"],
+            exclude=[self.resolve_topic_name(t) for t in values["exclude"] or [] if t],
+            depth=values["queue_depth"],
         )
         self.subscribers = Subscribers()
         self.client_channels = ClientChannels()
@@ -150,23 +107,23 @@ class FoxgloveBridge(Node):
         self.last_time = -1
         self.server = foxglove.start_server(
             name="hoap3_walk",
-            host=address,
-            port=port,
+            host=values["address"],
+            port=values["port"],
             context=self.context_fg,
             server_listener=self.listener,
             capabilities=[Capability.ClientPublish, Capability.Time],
             supported_encodings=[MESSAGE_ENCODING],
-            message_backlog_size=backlog,
+            message_backlog_size=values["send_buffer"],
         )
         self.get_logger().info(
-            f"Foxglove WebSocket server on ws://{address}:{self.server.port} "
+            f"Foxglove WebSocket server on ws://{values['address']}:{self.server.port} "
             "(Foxglove app: Open connection > Foxglove WebSocket)"
         )
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(discovery, self.discover, clock=steady)
+        self.create_timer(values["discovery_period"], self.discover, clock=steady)
         self.create_timer(0.02, self.on_events, clock=steady)
         self.create_timer(0.05, self.broadcast_time, clock=steady)
-        url = f"ws://{address}:{self.server.port}"
+        url = f"ws://{values['address']}:{self.server.port}"
         publish_diagnostics(
             self, lambda: Health(Level.OK, f"serving {url}", {"topics_subscribed": str(len(self.subscribers.wanted()))})
         )

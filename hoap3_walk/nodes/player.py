@@ -30,43 +30,22 @@ import threading
 import time
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.exceptions import NameValidationException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy
 from rclpy.task import Future
 from std_srvs.srv import Trigger
 
 from hoap3_walk.bag.errors import BagError
-from hoap3_walk.bag.playback import PlaybackClock
-from hoap3_walk.bag.qos import QosProfile
+from hoap3_walk.bag.playback import CLOCK_TOPIC, PLAYER_PARAMETERS, PlaybackClock, topics_to_play
 from hoap3_walk.bag.reader import BagReader
-from hoap3_walk.nodes.params import fixed
-from hoap3_walk.nodes.recorder import message_class
+from hoap3_walk.nodes.params import declare_all
+from hoap3_walk.nodes.qos import message_class, offer_qos
 from hoap3_walk.nodes.run import START_ERRORS, run
 
-CLOCK_TOPIC = "/clock"
-PLAYBACK = "read at the start, it holds for the whole playback"
 STOP_JOIN = 2.0  # s to wait for the playback thread at the stop (well inside run.STOP_DEADLINE)
-
-
-def offer_qos(recorded: tuple[QosProfile, ...]) -> QoSProfile:
-    """The QoS to publish a recorded topic with (see the module docstring)."""
-    same = bool(recorded) and all(
-        (q.reliability, q.durability) == (recorded[0].reliability, recorded[0].durability) for q in recorded
-    )
-    reliable = not same or recorded[0].reliability != "best_effort"
-    latched = same and recorded[0].durability == "transient_local"
-    depths = [q.depth for q in recorded if q.history == "keep_last" and q.depth > 0]
-    depth = max(depths) if depths else (1 if latched else 100)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-    )
 
 
 class Player(Node):
@@ -74,102 +53,25 @@ class Player(Node):
 
     def __init__(self, reader: BagReader | None = None, **kwargs: Any) -> None:
         super().__init__("player", **kwargs)
-        path = self.declare_parameter("file", "", fixed("the MCAP file to play", PLAYBACK)).value
-        self.rate = self.declare_parameter(
-            "rate",
-            1.0,
-            fixed(
-                "playback speed factor (2: twice as fast)",
-                "the playback's schedule is laid at the start",
-                floating_point_range=[FloatingPointRange(from_value=0.01, to_value=100.0)],
-            ),
-        ).value
-        self.start_offset = self.declare_parameter(
-            "start_offset",
-            0.0,
-            fixed(
-                "s into the file to start from",
-                PLAYBACK,
-                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e6)],
-            ),
-        ).value
-        chosen = (
-            self.declare_parameter(
-                "topics", Parameter.Type.STRING_ARRAY, fixed("topics to play; empty: all", PLAYBACK)
-            ).value
-            or []
-        )
-        self.loop = self.declare_parameter(
-            "loop",
-            False,
-            ParameterDescriptor(
-                description="play again at the end; set false while playing: the pass in progress is the last"
-            ),
-        ).value
-        self.clock = self.declare_parameter(
-            "clock", False, fixed("publish /clock from the file's log times (and drop a recorded /clock)", PLAYBACK)
-        ).value
-        clock_rate = self.declare_parameter(
-            "clock_rate",
-            100.0,
-            fixed(
-                "Hz of the published /clock",
-                PLAYBACK,
-                floating_point_range=[FloatingPointRange(from_value=1.0, to_value=1000.0)],
-            ),
-        ).value
-        allow_truncated = self.declare_parameter(
-            "allow_truncated", False, fixed("play the complete part of a file whose recorder was killed", PLAYBACK)
-        ).value
-        self.wait_for_subscribers = self.declare_parameter(
-            "wait_for_subscribers", False, fixed("before playing, wait until every topic has a subscriber", PLAYBACK)
-        ).value
-        self.wait_timeout = self.declare_parameter(
-            "wait_timeout",
-            10.0,
-            fixed(
-                "s to wait for subscribers at most",
-                PLAYBACK,
-                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=600.0)],
-            ),
-        ).value
-        start_paused = self.declare_parameter(
-            "start_paused",
-            False,
-            fixed(
-                "start paused (~/resume or ~/toggle_paused plays, ~/play_next steps)",
-                "the start; pause and resume with the services",
-            ),
-        ).value
-        self.progress = self.declare_parameter(
-            "progress", False, fixed("show a progress bar of the file's seconds on the terminal", PLAYBACK)
-        ).value
-        self.playback = PlaybackClock(self.rate, paused=start_paused)
+        values = declare_all(self, PLAYER_PARAMETERS)
+        self.rate, self.start_offset, self.loop = values["rate"], values["start_offset"], values["loop"]
+        self.clock, self.progress = values["clock"], values["progress"]
+        self.wait_for_subscribers, self.wait_timeout = values["wait_for_subscribers"], values["wait_timeout"]
+        self.playback = PlaybackClock(self.rate, paused=values["start_paused"])
         self._control = threading.Condition()
 
         if reader is None:
-            if not path:
+            if not values["file"]:
                 raise BagError("no file to play: set the parameter file")
-            reader = BagReader(path, allow_truncated=allow_truncated)
+            reader = BagReader(values["file"], allow_truncated=values["allow_truncated"])
         self.reader = reader
         self.add_post_set_parameters_callback(self._on_parameters_set)
         for warning in reader.warnings:
             self.get_logger().warning(warning)
         for topic, reason in reader.skipped.items():
             self.get_logger().warning(f"not playing {topic}: {reason}")
-        names = [self.resolve_topic_name(n) for n in chosen if n]
-        missing = sorted(set(names) - set(reader.topics))
-        if missing:
-            raise BagError(
-                f"{reader.path}: has no topic {', '.join(missing)} (it has {', '.join(sorted(reader.topics))})"
-            )
-        if self.start_offset * 1e9 > reader.end_time - reader.start_time:
-            raise BagError(
-                f"{reader.path}: start offset {self.start_offset} s is past its end ({reader.duration:.3f} s)"
-            )
-        wanted = names or sorted(reader.topics)
-        if self.clock:
-            wanted = [n for n in wanted if n != CLOCK_TOPIC]
+        chosen = [self.resolve_topic_name(n) for n in values["topics"] or [] if n]
+        wanted = topics_to_play(reader, chosen, self.start_offset, self.clock)
         self._publishers_by_topic: dict[str, Any] = {}
         self.latched: set[str] = set()
         for name in wanted:
@@ -184,7 +86,7 @@ class Player(Node):
                 self.latched.add(name)
             self._publishers_by_topic[name] = self.create_publisher(cls, name, qos)
         self._clock_publisher = None
-        self._clock_period = 1.0 / clock_rate
+        self._clock_period = 1.0 / values["clock_rate"]
         if self.clock:
             from rosgraph_msgs.msg import Clock
 

@@ -1,6 +1,64 @@
-"""QoS profiles the nodes share."""
+"""QoS profiles the nodes share, and the conversions between rclpy's QoS and the recorded (rosbag2) form."""
 
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from hoap3_walk.bag.qos import QosProfile as RecordedQos
+from hoap3_walk.bag.schema import split_type_name
 
 # A state that a late subscriber must still get: the last message is kept for it (transient local).
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def to_core_qos(profile: QoSProfile) -> RecordedQos:
+    """The rosbag2 form of an rclpy QoS profile (as discovery reports a publisher's offer)."""
+    return RecordedQos(
+        history=profile.history.name.lower(),
+        depth=profile.depth,
+        reliability=profile.reliability.name.lower(),
+        durability=profile.durability.name.lower(),
+        deadline_ns=profile.deadline.nanoseconds,
+        lifespan_ns=profile.lifespan.nanoseconds,
+        liveliness=profile.liveliness.name.lower(),
+        liveliness_lease_duration_ns=profile.liveliness_lease_duration.nanoseconds,
+        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions,
+    )
+
+
+def request_qos(offered: list[RecordedQos], depth: int) -> QoSProfile:
+    """The subscription QoS that matches every offer: rosbag2's `adapt_request_to_offers`, deeper queue."""
+    reliable = bool(offered) and all(q.reliability == "reliable" for q in offered)
+    latched = bool(offered) and all(q.durability == "transient_local" for q in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
+
+
+def message_class(type_name: str) -> Any:
+    """The Python class of "pkg/msg/Type"; ImportError/AttributeError if it is not installed."""
+    package, base = split_type_name(type_name)
+    return getattr(importlib.import_module(f"{package}.msg"), base)
+
+
+def offer_qos(recorded: tuple[RecordedQos, ...]) -> QoSProfile:
+    """The QoS to publish a recorded topic with (see the module docstring)."""
+    same = bool(recorded) and all(
+        (q.reliability, q.durability) == (recorded[0].reliability, recorded[0].durability) for q in recorded
+    )
+    reliable = not same or recorded[0].reliability != "best_effort"
+    latched = same and recorded[0].durability == "transient_local"
+    depths = [q.depth for q in recorded if q.history == "keep_last" and q.depth > 0]
+    depth = max(depths) if depths else (1 if latched else 100)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )

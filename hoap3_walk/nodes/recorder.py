@@ -32,76 +32,53 @@ unwritable output or a full disk is logged as one clear error and the process ex
 from __future__ import annotations
 
 import functools
-import importlib
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from geometry_msgs.msg import PoseStamped
 from rclpy.callback_groups import CallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import NameValidationException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 from hoap3_walk.bag.errors import BagError, BagWriteError, SchemaError
-from hoap3_walk.bag.qos import TF_QOS, TF_STATIC_QOS, QosProfile
-from hoap3_walk.bag.schema import TF_MESSAGE_DEFINITION, MessageDefinitions, split_type_name
-from hoap3_walk.bag.tf import TF_TYPE, TfGenerator, Transform, encode_tf_message
+from hoap3_walk.bag.qos import TF_QOS, TF_STATIC_QOS
+from hoap3_walk.bag.recording import (
+    RECORDER_PARAMETERS,
+    TF_STATIC_TOPIC,
+    TF_TOPIC,
+    RecordedTf,
+    TfWrite,
+    TopicChoice,
+    compression_of,
+    tf_generator,
+)
+from hoap3_walk.bag.schema import TF_MESSAGE_DEFINITION, MessageDefinitions
+from hoap3_walk.bag.tf import TF_TYPE, TfGenerator, encode_tf_message
 from hoap3_walk.bag.writer import BagWriter
+from hoap3_walk.model.kinematics import RobotModel
+from hoap3_walk.model.urdf import UrdfError, parse_urdf
 from hoap3_walk.nodes.diagnostics import publish_diagnostics
-from hoap3_walk.nodes.params import fixed
+from hoap3_walk.nodes.params import declare_all
+from hoap3_walk.nodes.qos import message_class, request_qos, to_core_qos
 from hoap3_walk.nodes.run import START_ERRORS, run
 from hoap3_walk.progress import counter
-
-RECORDING = "read at the start, it holds for the whole recording"
-TF_TOPIC = "/tf"
-TF_STATIC_TOPIC = "/tf_static"
+from hoap3_walk.resources import urdf_path
 
 
 def default_output(now: float | None = None) -> Path:
     """runs/<local time YYYYmmdd-HHMMSS>/run.mcap, relative to the working directory."""
     return Path("runs") / time.strftime("%Y%m%d-%H%M%S", time.localtime(now)) / "run.mcap"
-
-
-def to_core_qos(profile: QoSProfile) -> QosProfile:
-    """The rosbag2 form of an rclpy QoS profile (as discovery reports a publisher's offer)."""
-    return QosProfile(
-        history=profile.history.name.lower(),
-        depth=profile.depth,
-        reliability=profile.reliability.name.lower(),
-        durability=profile.durability.name.lower(),
-        deadline_ns=profile.deadline.nanoseconds,
-        lifespan_ns=profile.lifespan.nanoseconds,
-        liveliness=profile.liveliness.name.lower(),
-        liveliness_lease_duration_ns=profile.liveliness_lease_duration.nanoseconds,
-        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions,
-    )
-
-
-def request_qos(offered: list[QosProfile], depth: int) -> QoSProfile:
-    """The subscription QoS that matches every offer: rosbag2's `adapt_request_to_offers`, deeper queue."""
-    reliable = bool(offered) and all(q.reliability == "reliable" for q in offered)
-    latched = bool(offered) and all(q.durability == "transient_local" for q in offered)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-    )
-
-
-def message_class(type_name: str) -> Any:
-    """The Python class of "pkg/msg/Type"; ImportError/AttributeError if it is not installed."""
-    package, base = split_type_name(type_name)
-    return getattr(importlib.import_module(f"{package}.msg"), base)
 
 
 def _stamp(header: Any) -> tuple[int, int]:
@@ -128,136 +105,59 @@ class Recorder(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", **kwargs)
-        output = self.declare_parameter(
-            "output", "", fixed("MCAP file to write; empty: runs/<timestamp>/run.mcap", RECORDING)
-        ).value
-        self.selected = self._names(
-            self.declare_parameter(
-                "topics",
-                Parameter.Type.STRING_ARRAY,
-                fixed("topics to record (relative names are in the node's namespace); empty: all", RECORDING),
-            ).value
-        )
-        self.excluded = self._names(
-            self.declare_parameter(
-                "exclude", Parameter.Type.STRING_ARRAY, fixed("topics never to record", RECORDING)
-            ).value
-        )
-        self.include_hidden = self.declare_parameter(
-            "include_hidden", False, fixed("also record hidden topics (a name part starting with _)", RECORDING)
-        ).value
-        discovery = self.declare_parameter(
-            "discovery_period",
-            0.5,
-            fixed(
-                "s between looks for new topics",
-                RECORDING,
-                floating_point_range=[FloatingPointRange(from_value=0.05, to_value=10.0)],
-            ),
-        ).value
-        flush_period = self.declare_parameter(
-            "flush_period",
-            0.5,
-            fixed(
-                "s between flushes to disk: the most a killed recorder loses",
-                RECORDING,
-                floating_point_range=[FloatingPointRange(from_value=0.05, to_value=5.0)],
-            ),
-        ).value
-        self.queue_depth = self.declare_parameter(
-            "queue_depth",
-            1000,
-            fixed(
-                "subscription queue depth (messages): 1000, 5 s of a 200 Hz topic for a recorder that "
-                "stalls (after a stall the 200 Hz /clock overflowed 100)",
-                RECORDING,
-                integer_range=[IntegerRange(from_value=1, to_value=10000, step=1)],
-            ),
-        ).value
-        compression = self.declare_parameter(
-            "compression",
-            "auto",
-            fixed("chunk compression: auto (lz4 if installed, else zstd, else none), lz4, zstd or none", RECORDING),
-        ).value
-        self.write_tf = self.declare_parameter(
-            "tf", True, fixed("write /tf and /tf_static from joint_states, the model and the tracked pose", RECORDING)
-        ).value
-        urdf = self.declare_parameter(
-            "urdf", "", fixed("URDF for /tf until robot_description arrives; empty: the packaged HOAP-3", RECORDING)
-        ).value
-        overwrite = self.declare_parameter(
-            "overwrite", False, fixed("replace an existing output file", RECORDING)
-        ).value
-        show_progress = self.declare_parameter(
-            "progress",
-            False,
-            fixed("show a counter of the messages written on the terminal (hoap3-walk record)", RECORDING),
-        ).value
+        values = declare_all(self, RECORDER_PARAMETERS)
+        self.queue_depth = values["queue_depth"]
         self.joint_states_topic = self.resolve_topic_name("joint_states")
         self.pose_topic = self.resolve_topic_name("tracking/robot_pose")
         self.description_topic = self.resolve_topic_name("robot_description")
-
-        if compression not in {"auto", "lz4", "zstd", "none"}:
-            raise ValueError(f"compression {compression!r} is not one of auto, lz4, zstd, none")
+        compression = compression_of(values["compression"])  # ValueError: the node does not start
         definitions = MessageDefinitions(extra={TF_TYPE: TF_MESSAGE_DEFINITION})
         self.writer = BagWriter(
-            output or default_output(),
+            values["output"] or default_output(),
             definitions=definitions,
-            flush_period=flush_period,
-            compression=None if compression == "auto" else compression.replace("none", ""),
-            overwrite=overwrite,
+            flush_period=values["flush_period"],
+            compression=compression,
+            overwrite=values["overwrite"],
         )
         self.failed: Future = Future()
         self.error: BagError | None = None
-        self._recording: dict[str, Any] = {}
-        self._ignored: set[str] = set()
-        self._tf: TfGenerator | None = None
-        self._description = ""
-        self._static_written = False
+        self._recorded: dict[str, Any] = {}
         self._warned: dict[str, float] = {}
-        if self.write_tf:
-            self._tf = self._load_model(urdf)
-            if self._tf is not None:
-                self.writer.add_topic(TF_TOPIC, TF_TYPE, [TF_QOS])
-                self.writer.add_topic(TF_STATIC_TOPIC, TF_TYPE, [TF_STATIC_QOS])
-        drain_period = self.declare_parameter(
-            "drain_period",
-            0.01,
-            ParameterDescriptor(
-                description="s (steady clock) between takes of every recorded subscription's queue",
-                floating_point_range=[FloatingPointRange(from_value=0.001, to_value=0.1)],
-                read_only=True,
-            ),
-        ).value
+        self._tf = self._load_model(values["urdf"]) if values["tf"] else None
+        if self._tf is not None:
+            self.writer.add_topic(TF_TOPIC, TF_TYPE, [TF_QOS])
+            self.writer.add_topic(TF_STATIC_TOPIC, TF_TYPE, [TF_STATIC_QOS])
+        self.choice = TopicChoice(
+            selected=self._names(values["topics"]),
+            excluded=self._names(values["exclude"]),
+            include_hidden=values["include_hidden"],
+            writes_tf=self._tf is not None,
+            is_hidden=topic_or_service_is_hidden,
+        )
         self._undrained = DrainedGroup()
-        self.create_timer(discovery, self._discover)
-        self.create_timer(min(flush_period, 0.25), self._tick)
-        self.create_timer(drain_period, self._drain, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(values["discovery_period"], self._discover)
+        self.create_timer(min(values["flush_period"], 0.25), self._tick)
+        self.create_timer(values["drain_period"], self._drain, clock=Clock(clock_type=ClockType.STEADY_TIME))
         publish_diagnostics(self, self.writer.health)
         self.get_logger().info(f"recording to {self.writer.path} ({self.writer.compression or 'no'} compression)")
-        self._bar = counter(desc="recorded", enabled=True) if show_progress else None
+        self._bar = counter(desc="recorded", enabled=True) if values["progress"] else None
         self._discover()
 
     # -- set-up helpers ----------------------------------------------------------------------------
     def _names(self, names: list[str] | None) -> set[str]:
         return {self.resolve_topic_name(n) for n in names or [] if n}
 
-    def _load_model(self, urdf: str) -> TfGenerator | None:
-        from hoap3_walk.model.kinematics import RobotModel
-        from hoap3_walk.model.urdf import UrdfError
-        from hoap3_walk.resources import urdf_path
-
+    def _load_model(self, urdf: str) -> RecordedTf | None:
         try:
             model = RobotModel.from_urdf(urdf or urdf_path())
         except (UrdfError, OSError) as error:
             self.get_logger().error(f"no /tf: cannot load the robot model: {error}")
             return None
-        return self._generator(model)
+        return RecordedTf(tf_generator(model))
 
-    @staticmethod
-    def _generator(model: Any) -> TfGenerator:
-        fixed = {j.child for j in model.joints.values() if j.kind == "fixed"}
-        return TfGenerator(model.joint_transforms, fixed, root=model.root, joint_names=model.joint_names)
+    def _model_of_description(self, text: str) -> tuple[TfGenerator, str]:
+        model = RobotModel(parse_urdf(text, self.description_topic))
+        return tf_generator(model), model.urdf.name
 
     def _warn(self, key: str, text: str, period: float = 5.0) -> None:
         """Log a warning at most once per `period` s for the same `key` (bad input must not flood the log)."""
@@ -267,43 +167,34 @@ class Recorder(Node):
             self.get_logger().warning(text)
 
     # -- discovery ------------------------------------------------------------------------------------
-    def _wanted(self, name: str) -> bool:
-        if name in self._recording or name in self._ignored or name in self.excluded:
-            return False
-        if self.selected and name not in self.selected:
-            return False
-        return self.include_hidden or not topic_or_service_is_hidden(name)
-
     def _discover(self) -> None:
         if self.error is not None:
             return
         for name, types in self.get_topic_names_and_types():
-            if not self._wanted(name):
+            if not self.choice.wanted(name):
                 continue
-            if self._tf is not None and name in (TF_TOPIC, TF_STATIC_TOPIC):
-                self._ignore(name, "the recorder writes it itself from joint_states")
-                continue
-            if len(types) != 1:
-                self._ignore(name, f"it has {len(types)} types ({', '.join(types)})")
+            reason = self.choice.reason_to_ignore(name, types)
+            if reason:
+                self.get_logger().warning(self.choice.ignore(name, reason))
                 continue
             publishers = self.get_publishers_info_by_topic(name)
             if not publishers:
                 continue  # only subscribers so far: look again later
             try:
                 cls = message_class(types[0])
-            except (ImportError, AttributeError, SchemaError) as error:
-                self._ignore(name, f"its type {types[0]} is not installed ({error})")
-                continue
-            offered = [to_core_qos(p.qos_profile) for p in publishers]
-            try:
+                offered = [to_core_qos(p.qos_profile) for p in publishers]
                 self.writer.add_topic(name, types[0], offered, str(publishers[0].topic_type_hash))
+            except (ImportError, AttributeError) as error:
+                self.get_logger().warning(self.choice.ignore(name, f"its type {types[0]} is not installed ({error})"))
+                continue
             except SchemaError as error:
-                self._ignore(name, str(error))
+                self.get_logger().warning(self.choice.ignore(name, str(error)))
                 continue
             except BagWriteError as error:
                 self._fail(error)
                 return
-            self._recording[name] = self.create_subscription(
+            self.choice.recording.add(name)
+            self._recorded[name] = self.create_subscription(
                 cls,
                 name,
                 functools.partial(self._on_message, name),
@@ -314,10 +205,6 @@ class Recorder(Node):
             )
             self.get_logger().info(f"recording {name} [{types[0]}]")
 
-    def _ignore(self, name: str, reason: str) -> None:
-        self._ignored.add(name)
-        self.get_logger().warning(f"not recording {name}: {reason}")
-
     # -- recording -----------------------------------------------------------------------------------
     def _on_message(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         if self.error is not None:
@@ -327,86 +214,34 @@ class Recorder(Node):
         try:
             self.writer.write(topic, data, log_time, publish_time, info.get("publication_sequence_number") or 0)
             if self._tf is not None:
-                if topic == self.joint_states_topic:
-                    self._joint_states_tf(data, log_time, publish_time)
-                elif topic == self.pose_topic:
-                    self._pose_tf(data, log_time, publish_time)
-                elif topic == self.description_topic:
-                    self._description_model(data)
+                for write in self._tf_writes(topic, data):
+                    self.writer.write(write.topic, encode_tf_message(write.transforms), log_time, publish_time)
+                for key, text, period in self._tf.take_warnings():
+                    self._warn(key, text, period)
         except BagWriteError as error:
             self._fail(error)
 
-    def _write_tf(self, topic: str, transforms: list[Transform], log_time: int, publish_time: int) -> None:
-        if transforms:
-            self.writer.write(topic, encode_tf_message(transforms), log_time, publish_time)
-
-    def _write_static(self, stamp: tuple[int, int], log_time: int, publish_time: int) -> None:
+    def _tf_writes(self, topic: str, data: bytes) -> list[TfWrite]:
+        """The /tf and /tf_static messages a recorded message makes (deserialized only for these topics)."""
         assert self._tf is not None
-        self._write_tf(TF_STATIC_TOPIC, self._tf.static_transforms(stamp), log_time, publish_time)
-        self._static_written = True
-
-    def _joint_states_tf(self, data: bytes, log_time: int, publish_time: int) -> None:
-        from sensor_msgs.msg import JointState
-
-        assert self._tf is not None
-        message = deserialize_message(data, JointState)
-        stamp = _stamp(message.header)
-        if not self._static_written:
-            self._write_static(stamp, log_time, publish_time)
-        try:
-            transforms = self._tf.joint_state(list(message.name), list(message.position), stamp)
-        except ValueError as error:
-            self._warn("joint_states", f"no /tf for a joint_states message: {error}")
-            return
-        if self._tf.unknown_joints:
-            self._warn(
-                "unknown",
-                f"joint_states names joints the model does not have: {', '.join(sorted(self._tf.unknown_joints))}",
-                period=60.0,
+        if topic == self.joint_states_topic:
+            joints = deserialize_message(data, JointState)
+            return self._tf.on_joint_states(joints.name, joints.position, _stamp(joints.header))
+        if topic == self.pose_topic:
+            pose = deserialize_message(data, PoseStamped)
+            p, q = pose.pose.position, pose.pose.orientation
+            return self._tf.on_robot_pose(
+                pose.header.frame_id, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w), _stamp(pose.header)
             )
-        self._write_tf(TF_TOPIC, transforms, log_time, publish_time)
-
-    def _pose_tf(self, data: bytes, log_time: int, publish_time: int) -> None:
-        from geometry_msgs.msg import PoseStamped
-
-        assert self._tf is not None
-        message = deserialize_message(data, PoseStamped)
-        p, q = message.pose.position, message.pose.orientation
-        try:
-            transform = self._tf.robot_pose(
-                message.header.frame_id, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w), _stamp(message.header)
-            )
-        except ValueError as error:
-            self._warn("pose", f"no odom -> base_link for a robot pose: {error}")
-            return
-        if not self._static_written:
-            self._write_static(transform.stamp, log_time, publish_time)
-        self._write_tf(TF_TOPIC, [transform], log_time, publish_time)
-
-    def _description_model(self, data: bytes) -> None:
-        from std_msgs.msg import String
-
-        from hoap3_walk.model.kinematics import RobotModel
-        from hoap3_walk.model.urdf import UrdfError, parse_urdf
-
-        text = deserialize_message(data, String).data
-        if text == self._description:
-            return
-        self._description = text
-        try:
-            model = RobotModel(parse_urdf(text, self.description_topic))
-        except UrdfError as error:
-            self._warn("description", f"keeping the previous model for /tf: {error}")
-            return
-        positions = self._tf.positions if self._tf is not None else {}
-        self._tf = self._generator(model)
-        self._tf.positions.update(positions)
-        self._static_written = False  # the fixed joints may have changed: write /tf_static again
-        self.get_logger().info(f"/tf now from {self.description_topic} (robot {model.urdf.name!r})")
+        if topic == self.description_topic:
+            line = self._tf.on_description(deserialize_message(data, String).data, self._model_of_description)
+            if line:
+                self.get_logger().info(line)
+        return []
 
     def _drain(self) -> None:
         """Take every message waiting in the recorded subscriptions, with its info, and write it."""
-        for name, subscription in list(self._recording.items()):
+        for name, subscription in list(self._recorded.items()):
             for _ in range(self.queue_depth):  # at most a full queue per turn: the other topics get theirs
                 if not self.context.ok():
                     return  # shutting down (Ctrl-C): a take now would find the middleware gone
