@@ -4,7 +4,9 @@ gait_generator -> interpolator -> robot_sim run as separate processes (10 s of w
 
 Measures the pace the graph keeps against the wall clock (target: realtime on this 2-core machine),
 whether every physics tick got its command from the interpolator, and the latency from a cmd_vel to
-the first joint motion, in simulated time.
+the first joint motion, in simulated time. `command_ticks_lost` counts the ticks that applied no command
+(robot_sim held the posture); `command_ticks_late` the commands robot_sim dropped because they came
+for a tick it had passed (each leaves a tick without its command, so it is among the lost).
 """
 
 from __future__ import annotations
@@ -139,9 +141,12 @@ def run(args: argparse.Namespace) -> dict:
         "command_ticks_expected": expected,
         "command_ticks_applied": applied,
         "command_ticks_lost": expected - applied,
+        "command_ticks_late": int(after["ticks_late"]) - int(before["ticks_late"]),
         "ticks_dropped": int(after["ticks_dropped"]),
         "cmd_vel_to_motion_latency_s": latency,
         "steps": int(gait["steps"]),
-        "fallen": after.get("fallen") == "True",
+        # robot_sim's flag (the base near the floor) or the gait's fall detector (the torso tilted): either
+        # is a fall; robot_sim's alone missed a robot lying tilted at 35 degrees
+        "fallen": after.get("fallen") == "True" or gait.get("phase") == "fallen",
         "log": str(log),
     }
