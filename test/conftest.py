@@ -65,31 +65,58 @@ def executable(name: str) -> str:
     return str(path)
 
 
-class NodeProcess:
+# Every process a test started, with its output: a failed test's report ends with the output of each one
+# that ran while it did (a module's graph too), so that a red CI run can be read to its cause.
+_COLLECTED: list["CollectedOutput"] = []
+REPORTED_OUTPUT_CHARS = 6000  # the last characters of each process's output in a failure report
+
+
+class CollectedOutput:
+    """The output of `process` (stdout with stderr), read by a thread; its lifetime for the failure reports."""
+
+    def __init__(self, label: str, process: subprocess.Popen) -> None:
+        self.label, self.process = label, process
+        self.lines: list[str] = []
+        self.began, self.ended = time.time(), None
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
+        _COLLECTED.append(self)
+
+    def _read(self) -> None:
+        for line in self.process.stdout:
+            self.lines.append(line)
+        self.ended = time.time()
+
+    @property
+    def output(self) -> str:
+        return "".join(self.lines)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    report = (yield).get_result()
+    if report.failed:
+        for collected in _COLLECTED:
+            if collected.began <= call.stop and (collected.ended is None or collected.ended >= call.start):
+                title = f"output of {collected.label} (pid {collected.process.pid}, {report.when})"
+                report.sections.append((title, collected.output[-REPORTED_OUTPUT_CHARS:]))
+
+
+class NodeProcess(CollectedOutput):
     """A node started as its own process, with its output collected."""
 
     def __init__(self, name: str, *params: str, args: tuple[str, ...] = (), command: list[str] | None = None) -> None:
         if command is None:
             command = [executable(name), *args, "--ros-args", *(x for p in params for x in ("-p", p))]
-        self.process = subprocess.Popen(
+        process = subprocess.Popen(
             command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
         )
-        self.lines: list[str] = []
-        self.reader = threading.Thread(target=self._read, daemon=True)
-        self.reader.start()
+        super().__init__(name, process)
 
     @classmethod
     def of_command(cls, command: list[str]) -> "NodeProcess":
         """Any command, with its output collected the same way."""
         return cls(command[0], command=command)
-
-    def _read(self) -> None:
-        for line in self.process.stdout:
-            self.lines.append(line)
-
-    @property
-    def output(self) -> str:
-        return "".join(self.lines)
 
     def wait_for_output(self, text: str, timeout: float = 30.0) -> bool:
         deadline = time.monotonic() + timeout

@@ -7,13 +7,12 @@ import runpy
 import signal
 import subprocess
 import sys
-import threading
 import types
 from pathlib import Path
 
 import pytest
 from ament_index_python.packages import get_package_share_directory
-from conftest import wait_until
+from conftest import CollectedOutput, wait_until
 
 from hoap3_walk.commands.up import UpError, choose_nodes, parameter_file, with_optional
 from hoap3_walk.supervisor.graph import GRAPH_NODES, executables_directory, installed_executables, node_command
@@ -23,11 +22,11 @@ ROOT = Path(__file__).resolve().parents[1]
 HOAP3_WALK = str(Path(sys.prefix) / "bin" / "hoap3-walk")  # the installed console script
 
 
-class Up:
+class Up(CollectedOutput):
     """`hoap3-walk up ...` as a process of its own, its output collected."""
 
     def __init__(self, *args: str, cwd: Path) -> None:
-        self.process = subprocess.Popen(
+        process = subprocess.Popen(
             [HOAP3_WALK, "up", *args],
             cwd=cwd,
             stdout=subprocess.PIPE,
@@ -35,13 +34,7 @@ class Up:
             text=True,
             start_new_session=True,
         )
-        self.lines: list[str] = []
-        self.reader = threading.Thread(target=lambda: self.lines.extend(self.process.stdout), daemon=True)
-        self.reader.start()
-
-    @property
-    def output(self) -> str:
-        return "".join(self.lines)
+        super().__init__("hoap3-walk up", process)
 
     def started(self) -> dict[str, int]:
         """Node name -> pid, from the "[up] started NAME (pid N)" lines."""

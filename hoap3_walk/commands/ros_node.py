@@ -84,8 +84,8 @@ def settle(node, quiet: float = SETTLE, limit: float = MAX_SETTLE) -> None:
             sorted((n, node.count_publishers(n), node.count_subscribers(n)) for n in topics),
         )
 
-    def others(view: tuple) -> bool:
-        return any(name != node.get_name() for name, _ in view[0])
+    def others(view: tuple) -> bool:  # hidden nodes (a stopped node process's anchor, README) do not count
+        return any(name != node.get_name() and not name.startswith("_") for name, _ in view[0])
 
     deadline = time.monotonic() + limit
     last, since = seen(), time.monotonic()

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import sys
 import time
 
 from geometry_msgs.msg import PoseStamped
@@ -29,7 +28,7 @@ from hoap3_walk.live.goal import Actions, GoalConfig, GoalKeeper, GoalReport, Go
 from hoap3_walk.nodes.diagnostics import publish_diagnostics
 from hoap3_walk.nodes.params import declare, refuse_non_finite
 from hoap3_walk.nodes.qos import LATCHED
-from hoap3_walk.nodes.run import run
+from hoap3_walk.nodes.run import end_process, run
 from hoap3_walk.throttle import LogThrottle
 from hoap3_walk_msgs.msg import GoalStatus, PathFollowerStatus, PlannerStatus
 
@@ -190,4 +189,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    end_process(main())

@@ -25,7 +25,6 @@ true (`hoap3-walk play` sets it) a tqdm bar shows the file's seconds played.
 
 from __future__ import annotations
 
-import sys
 import threading
 import time
 from typing import Any
@@ -43,7 +42,7 @@ from hoap3_walk.bag.playback import CLOCK_TOPIC, PLAYER_PARAMETERS, PlaybackCloc
 from hoap3_walk.bag.reader import BagReader
 from hoap3_walk.nodes.params import declare_all
 from hoap3_walk.nodes.qos import message_class, offer_qos
-from hoap3_walk.nodes.run import START_ERRORS, run
+from hoap3_walk.nodes.run import START_ERRORS, end_process, run
 
 STOP_JOIN = 2.0  # s to wait for the playback thread at the stop (well inside run.STOP_DEADLINE)
 
@@ -260,4 +259,4 @@ def main(
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    end_process(main())
