@@ -27,6 +27,19 @@ class ParameterSpec:
     fixed_because: str = ""
     string_array: bool = False
 
+    @classmethod
+    def fixed_at_start(
+        cls,
+        because: str,
+        name: str,
+        default: Any,
+        description: str,
+        low: float | None = None,
+        high: float | None = None,
+    ) -> ParameterSpec:
+        """A parameter read once at the start, for the reason `because`; a None default: a string array, unset."""
+        return cls(name, default, description, low, high, fixed_because=because, string_array=default is None)
+
     @property
     def text(self) -> str:
         """The description a user reads (`ros2 param describe`): with the reason it is read-only."""

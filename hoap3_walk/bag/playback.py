@@ -10,6 +10,7 @@ calls it with its times (tested with a fake clock).
 
 from __future__ import annotations
 
+import functools
 import math
 
 from hoap3_walk.bag.errors import BagError
@@ -97,10 +98,7 @@ CLOCK_TOPIC = "/clock"
 PLAYBACK = "read at the start, it holds for the whole playback"
 
 
-def _for_the_playback(name: str, default: object, description: str, low=None, high=None) -> ParameterSpec:
-    """A player parameter read once at the start (None default: a string array, unset)."""
-    return ParameterSpec(name, default, description, low, high, fixed_because=PLAYBACK, string_array=default is None)
-
+_for_the_playback = functools.partial(ParameterSpec.fixed_at_start, PLAYBACK)  # read once at the start
 
 PLAYER_PARAMETERS: tuple[ParameterSpec, ...] = (
     _for_the_playback("file", "", "the MCAP file to play"),

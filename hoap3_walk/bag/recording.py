@@ -8,6 +8,7 @@ before the first /tf, again after a new model).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -21,10 +22,7 @@ TF_STATIC_TOPIC = "/tf_static"
 COMPRESSIONS = ("auto", "lz4", "zstd", "none")
 
 
-def _for_the_recording(name: str, default: object, description: str, low=None, high=None) -> ParameterSpec:
-    """A parameter read once at the start (None default: a string array, unset)."""
-    return ParameterSpec(name, default, description, low, high, fixed_because=RECORDING, string_array=default is None)
-
+_for_the_recording = functools.partial(ParameterSpec.fixed_at_start, RECORDING)  # read once at the start
 
 RECORDER_PARAMETERS: tuple[ParameterSpec, ...] = (
     _for_the_recording("output", "", "MCAP file to write; empty: runs/<timestamp>/run.mcap"),
@@ -131,16 +129,15 @@ class RecordedTf:
         self, names: Sequence[str], positions: Sequence[float], stamp: tuple[int, int]
     ) -> list[TfWrite]:
         """/tf of every movable joint for one joint_states message (and /tf_static before the first)."""
-        static = self._with_static(stamp, []) if not self.static_written else []
         try:
             transforms = self.generator.joint_state(list(names), list(positions), stamp)
         except ValueError as error:
             self.warnings.append(("joint_states", f"no /tf for a joint_states message: {error}", 5.0))
-            return static
+            return self._with_static(stamp, [])
         if self.generator.unknown_joints:
             unknown = ", ".join(sorted(self.generator.unknown_joints))
             self.warnings.append(("unknown", f"joint_states names joints the model does not have: {unknown}", 60.0))
-        return static + ([TfWrite(TF_TOPIC, transforms)] if transforms else [])
+        return self._with_static(stamp, transforms)
 
     def on_robot_pose(
         self, frame_id: str, position: Sequence[float], orientation: Sequence[float], stamp: tuple[int, int]

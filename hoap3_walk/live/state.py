@@ -40,6 +40,7 @@ from hoap3_walk.follow.steps import midpoint
 from hoap3_walk.gait.planar import Pose2D
 from hoap3_walk.model.kinematics import RobotModel
 from hoap3_walk.model.rotations import matrix_from_quaternion
+from hoap3_walk.parameter_spec import ParameterSpec
 
 MAP = "map"
 ODOM = "odom"
@@ -85,6 +86,13 @@ class Frames:
     map: str = MAP
     odom: str = ODOM
     footprint: str = FOOTPRINT
+
+
+STATE_PUBLISHER_PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec.fixed_at_start(
+        "the model is read once, at the start", "urdf_file", "", "URDF of the robot; empty: the packaged HOAP-3"
+    ),
+)
 
 
 class StateTransforms:

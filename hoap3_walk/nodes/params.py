@@ -44,11 +44,6 @@ def refuse_non_finite(parameters: list[Parameter]) -> SetParametersResult:
     return SetParametersResult(successful=True)
 
 
-def fixed(description: str, reason: str, **fields: Any) -> ParameterDescriptor:
-    """The descriptor of a read-only parameter, with the reason it is read-only after its description."""
-    return ParameterDescriptor(description=f"{description} (read-only: {reason})", read_only=True, **fields)
-
-
 def declare_all(node: Node, specs: Iterable[ParameterSpec]) -> dict[str, Any]:
     """Declare every parameter of `specs` (see `declare`); return their values by name."""
     values = {}

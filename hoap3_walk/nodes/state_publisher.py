@@ -28,11 +28,11 @@ from tf2_msgs.msg import TFMessage
 
 from hoap3_walk.diagnostics import Health, Level
 from hoap3_walk.interfaces.convert import tf_message
-from hoap3_walk.live.state import StateTransforms
+from hoap3_walk.live.state import STATE_PUBLISHER_PARAMETERS, StateTransforms
 from hoap3_walk.model.kinematics import RobotModel
 from hoap3_walk.model.urdf import UrdfError, parse_urdf
 from hoap3_walk.nodes.diagnostics import publish_diagnostics
-from hoap3_walk.nodes.params import fixed
+from hoap3_walk.nodes.params import declare_all
 from hoap3_walk.nodes.qos import LATCHED
 from hoap3_walk.nodes.run import START_ERRORS, end_process, run
 from hoap3_walk.resources import urdf_path
@@ -58,11 +58,7 @@ class StatePublisher(Node):
 
     def __init__(self) -> None:
         super().__init__("state_publisher")
-        urdf = self.declare_parameter(
-            "urdf_file",
-            "",
-            fixed("URDF of the robot; empty: the packaged HOAP-3", "the model is read once, at the start"),
-        ).value
+        urdf = declare_all(self, STATE_PUBLISHER_PARAMETERS)["urdf_file"]
         try:
             model = RobotModel.from_urdf(urdf or urdf_path())
         except UrdfError as error:

@@ -38,12 +38,9 @@ class PlannerService:
 
     def __init__(self, world_file: str | Path, default_world: str | Path) -> None:
         self.default_world = default_world
-        self.world = self._load(world_file)  # WorldFileError: the caller decides (the node falls back)
+        self.world = load_world(world_file or default_world)  # WorldFileError: the caller decides (the node falls back)
         self.tracked: list[Obstacle] | None = None
         self.mesh = self._build(self.world, self.tracked)
-
-    def _load(self, name: str | Path) -> World:
-        return load_world(name or self.default_world)
 
     def obstacles(self) -> list[Obstacle]:
         """The tracking system's obstacles once it sent them, else the world file's."""
@@ -57,7 +54,7 @@ class PlannerService:
     def set_world_file(self, name: str | Path) -> str | None:
         """Plan in the world of file `name` (empty: the default); the reason it cannot, or None."""
         try:
-            world = self._load(name)
+            world = load_world(name or self.default_world)
             mesh = self._build(world, self.tracked)
         except (WorldFileError, WorldError) as error:
             return str(error)
