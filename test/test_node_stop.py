@@ -8,7 +8,7 @@ import textwrap
 import time
 
 import pytest
-from conftest import NodeProcess, wait_until
+from conftest import NodeProcess
 
 from hoap3_walk.nodes.run import STOP_DEADLINE
 
@@ -66,7 +66,7 @@ def test_a_stop_whose_teardown_hangs_with_the_gil_held_ends_at_the_deadline_with
 
         from rclpy.node import Node
 
-        from hoap3_walk.nodes.run import end_process, run
+        from hoap3_walk.nodes.run import run
 
 
         class Hanging(Node):
@@ -81,7 +81,7 @@ def test_a_stop_whose_teardown_hangs_with_the_gil_held_ends_at_the_deadline_with
                 libc.pthread_mutex_lock(mutex)
 
 
-        end_process(run(Hanging, name="hanging_teardown", finish=Hanging.finish))
+        sys.exit(run(Hanging, name="hanging_teardown", finish=Hanging.finish))
     """)
     )
     process = NodeProcess.of_command([sys.executable, str(script)])
@@ -105,7 +105,7 @@ def test_a_stop_signal_lets_the_callback_in_progress_finish_before_the_node_stop
 
         from rclpy.node import Node
 
-        from hoap3_walk.nodes.run import end_process, run
+        from hoap3_walk.nodes.run import run
 
 
         class Busy(Node):
@@ -126,7 +126,7 @@ def test_a_stop_signal_lets_the_callback_in_progress_finish_before_the_node_stop
                 print(f"finished after {self.done} callbacks", flush=True)
 
 
-        end_process(run(Busy, name="busy_callback", finish=Busy.finish))
+        sys.exit(run(Busy, name="busy_callback", finish=Busy.finish))
     """)
     )
     process = NodeProcess.of_command([sys.executable, str(script)])
@@ -173,20 +173,3 @@ def test_a_cli_command_whose_teardown_hangs_ends_at_the_deadline_with_its_output
     assert process.process.returncode == 1, process.output
     assert "the answer" in process.output, process.output
     assert f"Timeout (0:00:0{int(STOP_DEADLINE)}" in process.output and "hang" in process.output, process.output
-
-
-def test_a_stopped_node_leaves_the_graph_at_once_and_its_participant_is_never_destroyed(start_node, listener):
-    """Fast DDS deadlocks in a participant's destruction (README, "Known issues"): a node process never does
-    it. Its node is destroyed (the others see it go before any lease could run out), its participant is
-    not (the hidden anchor that kept it is still seen, until its lease of 20 s runs out)."""
-    process = start_node("robot_sim", "world_file:=none")
-    node = listener("stop_watcher", sim_time=False)
-    anchor = f"_participant_anchor_{process.process.pid}"
-    assert process.wait_for_output(READY["robot_sim"], 60), process.output
-    assert wait_until(lambda: {"robot_sim", anchor} <= set(node.get_node_names()), 30), node.get_node_names()
-    stopped = time.monotonic()
-    stop_and_time(process, signal.SIGINT)
-    assert process.process.returncode == 0, process.output
-    assert wait_until(lambda: "robot_sim" not in node.get_node_names(), 5), node.get_node_names()
-    names = node.get_node_names()
-    assert time.monotonic() - stopped < 10 and anchor in names, names  # well inside the lease: not destroyed

@@ -84,7 +84,7 @@ def settle(node, quiet: float = SETTLE, limit: float = MAX_SETTLE) -> None:
             sorted((n, node.count_publishers(n), node.count_subscribers(n)) for n in topics),
         )
 
-    def others(view: tuple) -> bool:  # hidden nodes (a stopped node process's anchor, README) do not count
+    def others(view: tuple) -> bool:  # hidden nodes (the test session's anchor, a daemon) do not count
         return any(name != node.get_name() and not name.startswith("_") for name, _ in view[0])
 
     deadline = time.monotonic() + limit

@@ -17,6 +17,7 @@ loop and says so. What is kept, compared and refused: `hoap3_walk.balance.loop`.
 from __future__ import annotations
 
 import math
+import sys
 import time
 
 from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
@@ -32,7 +33,7 @@ from hoap3_walk.interfaces import convert
 from hoap3_walk.model.kinematics import RobotModel
 from hoap3_walk.nodes.diagnostics import publish_diagnostics
 from hoap3_walk.nodes.params import declare
-from hoap3_walk.nodes.run import end_process, run
+from hoap3_walk.nodes.run import run
 from hoap3_walk.resources import urdf_path
 from hoap3_walk_msgs.msg import FootPressure, GaitState
 
@@ -164,4 +165,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    end_process(main())
+    sys.exit(main())

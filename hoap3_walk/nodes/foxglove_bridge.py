@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import functools
 import queue
+import sys
 import time
 from typing import Any
 
@@ -49,7 +50,7 @@ from hoap3_walk.live.bridge import (
 from hoap3_walk.nodes.diagnostics import publish_diagnostics
 from hoap3_walk.nodes.params import declare_all
 from hoap3_walk.nodes.qos import message_class, to_core_qos
-from hoap3_walk.nodes.run import START_ERRORS, end_process, run
+from hoap3_walk.nodes.run import START_ERRORS, run
 from hoap3_walk.throttle import LogThrottle
 
 EVENTS_PER_TICK = 1000
@@ -288,4 +289,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    end_process(main())
+    sys.exit(main())

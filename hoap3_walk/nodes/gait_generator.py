@@ -27,6 +27,7 @@ state publisher carries `odom` into the tree). The behaviour: `hoap3_walk.gait.r
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
@@ -61,7 +62,7 @@ from hoap3_walk.nodes.convert import footprint_markers, matrix_from_pose, second
 from hoap3_walk.nodes.diagnostics import log_lines, publish_diagnostics
 from hoap3_walk.nodes.params import declare_all, refuse_non_finite
 from hoap3_walk.nodes.qos import LATCHED
-from hoap3_walk.nodes.run import end_process, run
+from hoap3_walk.nodes.run import run
 from hoap3_walk.nodes.sim_clock import on_clock_update
 from hoap3_walk.resources import urdf_path
 from hoap3_walk_msgs.msg import FootstepArray, GaitState, PostureTarget, VelocityEnvelope
@@ -224,4 +225,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    end_process(main())
+    sys.exit(main())

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import sys
 import time
 
 from geometry_msgs.msg import PoseStamped
@@ -28,7 +29,7 @@ from hoap3_walk.live.goal import Actions, GoalConfig, GoalKeeper, GoalReport, Go
 from hoap3_walk.nodes.diagnostics import publish_diagnostics
 from hoap3_walk.nodes.params import declare, refuse_non_finite
 from hoap3_walk.nodes.qos import LATCHED
-from hoap3_walk.nodes.run import end_process, run
+from hoap3_walk.nodes.run import run
 from hoap3_walk.throttle import LogThrottle
 from hoap3_walk_msgs.msg import GoalStatus, PathFollowerStatus, PlannerStatus
 
@@ -189,4 +190,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    end_process(main())
+    sys.exit(main())

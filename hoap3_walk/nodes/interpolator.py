@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 import time
 
 import numpy as np
@@ -68,7 +69,7 @@ from hoap3_walk.nodes.diagnostics import TOPIC as DIAGNOSTICS
 from hoap3_walk.nodes.diagnostics import log_lines, status_message
 from hoap3_walk.nodes.params import declare_all, refuse_non_finite
 from hoap3_walk.nodes.qos import LATCHED
-from hoap3_walk.nodes.run import end_process, run
+from hoap3_walk.nodes.run import run
 from hoap3_walk.nodes.sim_clock import on_clock_update
 from hoap3_walk.realtime import datalog
 from hoap3_walk.realtime.module import Output, RealtimeConfig, RealtimeModule, Taken
@@ -299,4 +300,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    end_process(main())
+    sys.exit(main())

@@ -21,6 +21,7 @@ own in flight: a new plan takes over after them. The behaviour: `hoap3_walk.foll
 
 from __future__ import annotations
 
+import sys
 import time
 from typing import Any
 
@@ -38,7 +39,7 @@ from hoap3_walk.interfaces import convert
 from hoap3_walk.model.kinematics import RobotModel
 from hoap3_walk.nodes.diagnostics import log_lines, publish_diagnostics
 from hoap3_walk.nodes.params import declare_all, refuse_non_finite
-from hoap3_walk.nodes.run import end_process, run
+from hoap3_walk.nodes.run import run
 from hoap3_walk.resources import urdf_path
 from hoap3_walk_msgs.msg import FootstepArray, GaitState, PathFollowerStatus
 
@@ -144,4 +145,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    end_process(main())
+    sys.exit(main())

@@ -17,6 +17,7 @@ polygon, a height that is not positive, obstacles that leave no room) is logged 
 from __future__ import annotations
 
 import math
+import sys
 
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
@@ -30,7 +31,7 @@ from hoap3_walk.interfaces import convert
 from hoap3_walk.nodes.convert import plan_markers
 from hoap3_walk.nodes.diagnostics import publish_diagnostics
 from hoap3_walk.nodes.params import declare_all
-from hoap3_walk.nodes.run import end_process, run
+from hoap3_walk.nodes.run import run
 from hoap3_walk.planning.service import PLANNER_PARAMETERS, PlannerService, segment_headings
 from hoap3_walk.planning.world import WorldFileError
 from hoap3_walk.resources import config_path
@@ -122,4 +123,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    end_process(main())
+    sys.exit(main())

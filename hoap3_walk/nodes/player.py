@@ -25,6 +25,7 @@ true (`hoap3-walk play` sets it) a tqdm bar shows the file's seconds played.
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from typing import Any
@@ -42,7 +43,7 @@ from hoap3_walk.bag.playback import CLOCK_TOPIC, PLAYER_PARAMETERS, PlaybackCloc
 from hoap3_walk.bag.reader import BagReader
 from hoap3_walk.nodes.params import declare_all
 from hoap3_walk.nodes.qos import message_class, offer_qos
-from hoap3_walk.nodes.run import START_ERRORS, end_process, run
+from hoap3_walk.nodes.run import START_ERRORS, run
 
 STOP_JOIN = 2.0  # s to wait for the playback thread at the stop (well inside run.STOP_DEADLINE)
 
@@ -259,4 +260,4 @@ def main(
 
 
 if __name__ == "__main__":
-    end_process(main())
+    sys.exit(main())

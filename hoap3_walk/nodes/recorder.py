@@ -32,6 +32,7 @@ unwritable output or a full disk is logged as one clear error and the process ex
 from __future__ import annotations
 
 import functools
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -70,7 +71,7 @@ from hoap3_walk.model.urdf import UrdfError, parse_urdf
 from hoap3_walk.nodes.diagnostics import publish_diagnostics
 from hoap3_walk.nodes.params import declare_all
 from hoap3_walk.nodes.qos import message_class, request_qos, to_core_qos
-from hoap3_walk.nodes.run import START_ERRORS, end_process, run
+from hoap3_walk.nodes.run import START_ERRORS, run
 from hoap3_walk.progress import counter
 from hoap3_walk.resources import urdf_path
 
@@ -309,4 +310,4 @@ def main(args: list[str] | None = None, parameter_overrides: list[Parameter] | N
 
 
 if __name__ == "__main__":
-    end_process(main())
+    sys.exit(main())

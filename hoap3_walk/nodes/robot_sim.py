@@ -18,6 +18,7 @@ MarkerArray: the same obstacles as outlines, for RViz and Foxglove).
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from pathlib import Path
@@ -42,7 +43,7 @@ from hoap3_walk.nodes.diagnostics import TOPIC as DIAGNOSTICS
 from hoap3_walk.nodes.diagnostics import status_message
 from hoap3_walk.nodes.params import declare_all, refuse_non_finite
 from hoap3_walk.nodes.qos import LATCHED
-from hoap3_walk.nodes.run import end_process, run
+from hoap3_walk.nodes.run import run
 from hoap3_walk.sim.lockstep import CommandBuffer, PublishSchedule, sim_health
 from hoap3_walk.sim.node_parameters import (
     ROBOT_SIM_PARAMETERS,
@@ -266,4 +267,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    end_process(main())
+    sys.exit(main())

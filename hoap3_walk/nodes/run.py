@@ -14,30 +14,21 @@ issues"), and a `ros2 run` user has no supervisor to kill what is left. So:
   also raced the executor's teardown (a write to a freed guard condition, session 4). Handled in the
   main thread, a stop always runs in one order: leave the spin loop, finish the node's work, destroy the
   node, shut rclpy down.
-- The process's DDS participant is never destroyed: that destruction is where Fast DDS deadlocks.
-  rmw_fastrtps destroys a context's participant with its last node, so a hidden node (`anchor_participant`)
-  keeps it from the start; at the stop the node itself is destroyed (its endpoints and its name leave the
-  other processes' graphs at once) and the process ends with `end_process`, without the interpreter's
-  teardown, which would destroy the anchor. What is left of the participant in the other processes (the
-  hidden anchor) leaves them when its lease runs out (20 s).
 - At the stop request, a watchdog of `faulthandler` (a C thread: it needs no GIL) is armed: if the
   process is still there `STOP_DEADLINE` s later (a callback that never returns, a teardown that
   deadlocks), it prints every thread's stack to stderr and exits with status 1. A second Ctrl-C during
   the stop is ignored; the deadline stands.
-
-A node module's `__main__` is `end_process(main())`.
 """
 
 from __future__ import annotations
 
 import contextlib
 import faulthandler
-import os
 import signal
 import sys
 import threading
 from collections.abc import Callable, Iterator
-from typing import Any, NoReturn, TypeVar
+from typing import Any, TypeVar
 
 import rclpy
 from rclpy.exceptions import InvalidNamespaceException, InvalidNodeNameException, ParameterException
@@ -112,30 +103,6 @@ def teardown_deadline(deadline: float = STOP_DEADLINE) -> Iterator[None]:
             signal.signal(signum, handler)
 
 
-_ANCHORS: list[Node] = []  # referenced to the end of the process: a node freed is a node destroyed
-
-
-def anchor_participant() -> Node:
-    """A hidden node without endpoints of its own to speak of: it keeps the context's DDS participant.
-
-    Never spun nor destroyed (the process ends with `end_process`), and kept referenced here: rclpy
-    destroys a node whose Python object is freed. Hidden (a leading underscore), so that `ros2 node
-    list` and the graph checks skip it.
-    """
-    anchor = rclpy.create_node(
-        f"_participant_anchor_{os.getpid()}", enable_rosout=False, start_parameter_services=False
-    )
-    _ANCHORS.append(anchor)
-    return anchor
-
-
-def end_process(status: int) -> NoReturn:
-    """End the process with `status` now: output flushed, no interpreter teardown (see the module's doc)."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(status)
-
-
 def run(
     make_node: Callable[[], N],
     args: list[str] | None = None,
@@ -162,7 +129,6 @@ def run(
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     install_stop_handlers()
-    anchor_participant()
     node: N | None = None
     status = 0
     try:
@@ -185,6 +151,6 @@ def run(
             if finish is not None:
                 finished = finish(node)
                 status = max(status, finished if isinstance(finished, int) else 0)
-            node.destroy_node()  # the anchor keeps the participant: this removes the node's endpoints only
-        rclpy.try_shutdown()  # the context only (rmw marks it shut down; logging is flushed)
+            node.destroy_node()
+        rclpy.try_shutdown()
     return status

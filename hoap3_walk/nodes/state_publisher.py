@@ -16,6 +16,7 @@ that does not parse) is logged at most once a second per reason and changes noth
 
 from __future__ import annotations
 
+import sys
 import time
 
 from geometry_msgs.msg import PoseStamped
@@ -34,7 +35,7 @@ from hoap3_walk.model.urdf import UrdfError, parse_urdf
 from hoap3_walk.nodes.diagnostics import publish_diagnostics
 from hoap3_walk.nodes.params import declare_all
 from hoap3_walk.nodes.qos import LATCHED
-from hoap3_walk.nodes.run import START_ERRORS, end_process, run
+from hoap3_walk.nodes.run import START_ERRORS, run
 from hoap3_walk.resources import urdf_path
 from hoap3_walk.throttle import LogThrottle
 
@@ -141,4 +142,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    end_process(main())
+    sys.exit(main())

@@ -11,6 +11,7 @@ stopped. Publishes geometry_msgs/Twist, or TwistStamped in `frame_id` when `stam
 
 from __future__ import annotations
 
+import sys
 import time
 
 from geometry_msgs.msg import Twist, TwistStamped
@@ -20,7 +21,7 @@ from sensor_msgs.msg import Joy
 
 from hoap3_walk.nodes.diagnostics import publish_diagnostics
 from hoap3_walk.nodes.params import declare
-from hoap3_walk.nodes.run import end_process, run
+from hoap3_walk.nodes.run import run
 from hoap3_walk.nodes.teleop_keyboard import publish_velocity
 from hoap3_walk.teleop.joy import MAX_INDEX, JoyConfig, JoyError, JoyTeleop
 from hoap3_walk.teleop.keyboard import Velocity
@@ -152,4 +153,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    end_process(main())
+    sys.exit(main())

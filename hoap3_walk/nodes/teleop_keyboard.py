@@ -26,7 +26,7 @@ from rclpy.task import Future
 
 from hoap3_walk.nodes.diagnostics import publish_diagnostics
 from hoap3_walk.nodes.params import declare
-from hoap3_walk.nodes.run import end_process, run
+from hoap3_walk.nodes.run import run
 from hoap3_walk.teleop.keyboard import HELP, KeyAction, KeyboardTeleop, Velocity
 from hoap3_walk.teleop.terminal import NotATerminalError, RawTerminal
 
@@ -175,4 +175,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    end_process(main())
+    sys.exit(main())
