@@ -67,6 +67,7 @@ def executable(name: str) -> str:
 
 # Every process a test started, with its output: a failed test's report ends with the output of each one
 # that ran while it did (a module's graph too), so that a red CI run can be read to its cause.
+# HOAP3_TEST_OUTPUT=all adds it to every test's report (shown with `pytest -rA`).
 _COLLECTED: list["CollectedOutput"] = []
 REPORTED_OUTPUT_CHARS = 6000  # the last characters of each process's output in a failure report
 
@@ -95,7 +96,7 @@ class CollectedOutput:
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item, call):
     report = (yield).get_result()
-    if report.failed:
+    if report.failed or (os.environ.get("HOAP3_TEST_OUTPUT") == "all" and report.when == "call"):
         for collected in _COLLECTED:
             if collected.began <= call.stop and (collected.ended is None or collected.ended >= call.start):
                 title = f"output of {collected.label} (pid {collected.process.pid}, {report.when})"

@@ -24,6 +24,8 @@ ELBOW = JOINT_NAMES.index("r_elbow")
 
 
 def make_module(capacity: int = 64, **config) -> RealtimeModule:
+    """A module; `sync_settle` 0 unless given: feeding from the first feed, for the tests of everything else."""
+    config.setdefault("sync_settle", 0.0)
     joints = joint_table(urdf_path())
     queue = PostureQueue(capacity, np.array([j.lower for j in joints]), np.array([j.upper for j in joints]))
     return RealtimeModule(queue, RealtimeConfig(**config))
@@ -59,6 +61,28 @@ def test_nothing_is_sent_before_joint_states_settle_then_feeding_waits_for_the_f
     started(module, measured)
     out = module.feed(1.0, 0.0, subscribed=True)
     assert out.feeding is True and out.batches == [] and module.waiting  # the lockstep from the first moment
+
+
+def test_feeding_is_said_only_once_the_ticks_reach_robot_sim_in_time_the_measured_posture_held_until_then():
+    """A process whose view of the clock lags (CI: 0.2 s at start-up) sends ticks robot_sim drops as late. The gait
+    must not start its timeline on them: `feeding` comes after sync_settle s of simulated time without an underrun."""
+    module = started(make_module(sync_settle=0.05))
+    standing = encoder_to_angles(angles_to_encoder(stance_angles()))
+    outputs = [module.feed(1.0, 0.0, True)]
+    assert outputs[0].feeding is None and len(ticks(outputs)[0]) == 2 * BATCH  # the measured posture, held
+    outputs.append(module.feed(1.2, 0.01, True))  # the view of the clock catches up: an underrun
+    assert module.underruns == 1 and outputs[-1].feeding is None
+    t, wall = 1.2, 0.01
+    while t < 1.2 + 0.05 - 1e-9:  # in time from 1.2 s on: fed every 5 ms
+        t, wall = round(t + 0.005, 9), wall + 0.005
+        outputs.append(module.feed(t, wall, True))
+        assert (outputs[-1].feeding is True) == (t >= 1.25 - 1e-9)
+    for _ in range(10):  # from feeding on, the lockstep waits for the gait's first postures once the lead is used
+        t, wall = round(t + 0.005, 9), wall + 0.005
+        outputs.append(module.feed(t, wall, True))
+    assert module.waiting and ticks(outputs)[0][-1] < t + 0.001
+    times, angles = ticks(outputs)
+    assert np.array_equal(angles, np.tile(standing, (len(times), 1)))  # nothing but the held posture until then
 
 
 def test_until_the_first_tick_goes_out_the_start_posture_follows_the_measured_one():

@@ -155,14 +155,18 @@ class RobotSim(Node):
             self.get_logger().warn(f"joint_commands refused: {error}", throttle_duration_sec=2.0)
             return
         with self.lock:  # between two step batches: sim.time is when the next buffered tick is applied
-            result = self.commands.add(
-                postures, time.monotonic(), self.sim.joint_positions(), start=planned, now=self.sim.time
-            )
+            clock = self.sim.time
+            result = self.commands.add(postures, time.monotonic(), self.sim.joint_positions(), start=planned, now=clock)
         wall = time.monotonic()
         if result.refused and self.log_throttle.admit(result.refused, wall):
             self.get_logger().warn(f"joint_commands refused: {result.refused}")
         elif result.dropped and self.log_throttle.admit("dropped", wall, 0.5):
             self.get_logger().info(f"joint_commands dropped: {result.dropped}")
+        elif result.late and self.log_throttle.admit("late", wall):
+            self.get_logger().info(
+                f"joint_commands late: {result.late} ticks planned from {planned:.3f} s dropped, the clock is at "
+                f"{clock:.3f} s (the sender's view of the clock lags)"
+            )
         elif result.clamped and self.log_throttle.admit("clamped", wall):
             self.get_logger().warn("joint_commands beyond the joint limits were clamped to them")
         if result.accepted:

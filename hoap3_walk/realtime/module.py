@@ -16,9 +16,15 @@ fake clocks.
   feeding began that recently), an empty queue ends a batch early and the rest waits for the next
   posture; robot_sim's lockstep waits with it, so the clock stands still instead of the robot
   freezing in mid-step. Once postures stopped for longer, the last posture is held.
-- Feeding: `feeding` is true while the interpolation runs and somebody (robot_sim) takes the commands:
-  from the first feed after a start until a restart or until nobody takes them. A gait starts its
-  timeline only then (see the gait node), and the lockstep waits for its first postures.
+- Feeding: `feeding` is true while the interpolation runs, somebody (robot_sim) takes the commands and
+  they reach it in time: from `sync_settle` s of simulated time without an underrun after a start
+  until a restart or until nobody takes them. A gait starts its timeline only then (see the gait node),
+  and the lockstep waits for its first postures. Until then the measured posture is held. Before its
+  lockstep begins robot_sim runs on, and at start-up the first commands reached it up to 0.25 s after
+  the clock they were planned for (measured in CI, start-up race test): robot_sim drops such ticks, and
+  had they been the gait's first moves the robot would have skipped them and fallen. The interpolator
+  sees that lag only as an underrun once its view of the clock catches up (0.25 s of view time in that
+  run), so `sync_settle` must be longer than that; a longer lag would still get through.
 - Restart: a clock gone back or a reset of the robot clears the queue and starts again from the
   measured posture, as at start-up; postures that came meanwhile were made for the robot before.
 """
@@ -47,13 +53,17 @@ OVERFLOW_LOG_PERIOD = 2.0  # s (wall) between two queue-overflow lines
 
 @dataclass(frozen=True)
 class RealtimeConfig:
-    """How the module runs: tick (s), batch size (ticks), lead (batches) and the lockstep wait (s, wall)."""
+    """How the module runs: tick (s), batch size (ticks), lead (batches) and the lockstep wait (s, wall).
+
+    `sync_settle` (s, simulated): how long the ticks must reach robot_sim in time after a start before the gait may.
+    """
 
     tick: float = 0.001
     batch_ticks: int = 10
     lead_batches: int = 2
     max_lead_batches: int = 8
     posture_wait: float = 2.0
+    sync_settle: float = 0.3  # s (simulated) of feeding without an underrun after a start before `feeding`
 
 
 @dataclass(frozen=True)
@@ -137,6 +147,7 @@ class RealtimeModule:
         self.underruns = 0
         self.extra_lead = 0  # batches added to lead_batches after underruns
         self.calm_since_ns = 0  # simulated time of the last underrun or lead decrease
+        self.in_time_since_ns = 0  # simulated time of the last underrun or of the first feed after a start
         self.refused = 0
         self.overflows_logged = 0
         self.feeding = False
@@ -304,7 +315,7 @@ class RealtimeModule:
         base = config.lead_batches
         most = max(base, config.max_lead_batches)
         if self.sent_until_ns is None:
-            self.sent_until_ns = self.calm_since_ns = now_ns
+            self.sent_until_ns = self.calm_since_ns = self.in_time_since_ns = now_ns
         elif self.sent_until_ns < now_ns:
             self.underruns += 1
             self.extra_lead = min(self.extra_lead + 1, most - base)
@@ -313,14 +324,15 @@ class RealtimeModule:
                     f"underrun: the commands ended at {self.sent_until_ns * 1e-9:.3f} s, the clock is "
                     f"at {now:.3f} s; lead now {base + self.extra_lead} batches"
                 )
-            self.sent_until_ns = self.calm_since_ns = now_ns
+            self.sent_until_ns = self.calm_since_ns = self.in_time_since_ns = now_ns
         elif now_ns - self.calm_since_ns > LEAD_DECAY * 1e9 and self.extra_lead > 0:
             self.extra_lead -= 1
             self.calm_since_ns = now_ns
         self.extra_lead = min(self.extra_lead, most - base)
         lead_ns = (base + self.extra_lead) * config.batch_ticks * self.tick_ns
-        out.extend(self._set_feeding(True, wall))
-        hold = wall - self.last_posture_wall >= config.posture_wait
+        if self.feeding or now_ns - self.in_time_since_ns >= config.sync_settle * 1e9:
+            out.extend(self._set_feeding(True, wall))
+        hold = not self.feeding or wall - self.last_posture_wall >= config.posture_wait
         self.waiting = False
         while self.sent_until_ns - now_ns < lead_ns:
             complete = self._send_batch(hold, out)
