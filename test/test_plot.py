@@ -574,6 +574,11 @@ def test_plots_a_recorded_walk_of_the_real_graph(start_node, listener, tmp_path)
 
     assert wait_until(walked, timeout=90, period=0.05), "3 s of simulated walking did not pass"
     assert any(s.landed.side != s.landed.NONE for s in states), "no step landed"
+    # cmd_vel stops: the walk ends in standing, which the recording then has whatever the recorder missed at the
+    # start (the writer can match the recorder's reader after the listener saw it: CI once recorded no standing)
+    assert wait_until(lambda: states[-1].phase == GaitState.PHASE_STANDING and sim_now() > end + 0.5, 60), (
+        "the walk did not end standing"
+    )
     assert recorder.stop() == 0, recorder.output
 
     run = load_run(BagReader(path), ros_decode)
