@@ -216,6 +216,37 @@ def listener(ros):
     retire(ros, nodes)
 
 
+def destroy_entities(node, *entities) -> None:
+    """Destroy publishers and subscriptions of a node the session executor spins, as `retire` does nodes.
+
+    Destroyed in the middle of a turn that gathered them, their QoS event handlers raise InvalidHandle and end
+    the session executor's thread (CI: every later message of the module went unheard). So the node leaves the
+    executor for two turns, its entities go, and it comes back.
+    """
+    from rclpy.publisher import Publisher
+
+    executor = node.executor
+    if executor is not None:
+        executor.remove_node(node)
+        _two_turns(executor)
+    for entity in entities:
+        if isinstance(entity, Publisher):
+            node.destroy_publisher(entity)
+        else:
+            node.destroy_subscription(entity)
+    if executor is not None:
+        executor.add_node(node)
+
+
+def _two_turns(executor) -> None:
+    """Return once two tasks ran one after the other: no turn that began before the call is left."""
+    for _ in range(2):
+        task = executor.create_task(lambda: None)
+        if not wait_until(task.done, 10.0):  # the executor is not spinning: nothing uses the entities
+            task.cancel()
+            break
+
+
 def retire(executor, nodes) -> None:
     """Take nodes out of the spinning executor and destroy them once no turn of it can still use them.
 
@@ -226,11 +257,7 @@ def retire(executor, nodes) -> None:
     """
     for node in nodes:
         executor.remove_node(node)
-    for _ in range(2):
-        task = executor.create_task(lambda: None)
-        if not wait_until(task.done, 10.0):  # the executor is not spinning: nothing uses the nodes
-            task.cancel()
-            break
+    _two_turns(executor)
     for node in nodes:
         node.destroy_node()
 

@@ -13,7 +13,7 @@ import threading
 from types import SimpleNamespace
 
 import pytest
-from conftest import NodeProcess, retire, wait_until
+from conftest import NodeProcess, destroy_entities, retire, wait_until
 from geometry_msgs.msg import PointStamped, PoseStamped, Twist, Vector3Stamped
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
@@ -77,8 +77,7 @@ class Watcher:
                 for topic, msg_type in RAW_TOPICS.items()
             ]
         else:
-            for subscription in self.balance_subscriptions:
-                self.node.destroy_subscription(subscription)
+            destroy_entities(self.node, *self.balance_subscriptions)  # not mid-turn of the session executor
             self.balance_subscriptions = []
 
     def now(self) -> float:
@@ -343,8 +342,7 @@ def test_bad_foot_pressure_and_gait_states_are_refused_with_the_reason_and_the_l
     try:
         assert wait_until(refused, 30, period=0.2), output.output[-3000:]
     finally:
-        node.destroy_publisher(pressure)
-        node.destroy_publisher(states)
+        destroy_entities(node, pressure, states)
     start = watcher.now()
     assert wait_sim(watcher, 1.0)
     assert all(s["balance"] == CLOSED_LOOP and s["phase"] == "standing" for _, s in watcher.states_since(start))

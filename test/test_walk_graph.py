@@ -5,7 +5,7 @@ import math
 import threading
 
 import pytest
-from conftest import retire, wait_until
+from conftest import destroy_entities, retire, wait_until
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
@@ -252,7 +252,7 @@ def test_each_node_says_how_it_is_on_diagnostics_and_the_open_loop_gait_is_a_war
     try:
         assert wait_until(lambda: names <= set(latest), 30), f"statuses from {sorted(latest)}\n" + outputs(processes)
     finally:
-        node.destroy_subscription(subscription)
+        destroy_entities(node, subscription)  # not mid-turn of the session executor
     with lock:
         gait, sim, interpolator = latest["gait_generator"], latest["robot_sim"], latest["interpolator"]
     # no balance_controller in this graph: the gait works, open loop, which is a warning
