@@ -62,6 +62,38 @@ class GraphWatcher:
         left, right = (Pose2D.from_matrix(poses[f"{side}_sole"]) for side in ("l", "r"))
         return Pose2D((left.x + right.x) / 2, (left.y + right.y) / 2, mean_yaw(left.yaw, right.yaw))
 
+    def sole(self, model, stamp, side):
+        """The true pose on the floor of the `side` ("l", "r") sole at `stamp` (s), or None."""
+        with self.lock:
+            base, joints = self.base_poses.get(stamp), self.joints.get(stamp)
+        if base is None or joints is None:
+            return None
+        return Pose2D.from_matrix(model.link_poses(joints, base)[f"{side}_sole"])
+
+    def creep(self, model, begin, end):
+        """How far (m) the feet the odometry stood on slid on the floor between `begin` and `end` (s), summed.
+
+        The walk odometry takes the foot it stands on (its anchor: the support foot, until the other one
+        carries alone) as fixed on the floor; a foot that creeps moves the estimate with it, and no encoder
+        sees that (the gyro sees its turn only). Per anchor period, the true sole's net displacement.
+        """
+        with self.lock:
+            supports = [(convert.seconds_of(m.header.stamp), m.support) for m in self.messages]
+        sides = {GaitState.SUPPORT_LEFT: "l", GaitState.SUPPORT_RIGHT: "r"}
+        periods, anchor, since = [], "l", begin
+        for stamp, support in supports:
+            side = sides.get(support)
+            if begin < stamp < end and side is not None and side != anchor:
+                periods.append((anchor, since, stamp))
+                anchor, since = side, stamp
+        periods.append((anchor, since, end))
+        total = 0.0
+        for side, start, stop in periods:
+            a, b = self.measured_near(start), self.measured_near(stop)
+            if a is not None and b is not None and a < b:
+                total += self.sole(model, a, side).distance(self.sole(model, b, side))
+        return total
+
     def measured_near(self, stamp, within=0.011):
         """The simulated time of the measurement (joints and pose) nearest `stamp` (s), or None beyond `within`."""
         with self.lock:
@@ -327,9 +359,17 @@ def test_a_strafe_beyond_the_envelope_is_scaled_reported_and_walked_at_its_speed
     path = sum(a[1].distance(b[1]) for a, b in itertools.pairwise(ours))
     (odom_start, true_start), (odom_end, true_end) = ours[0], ours[-1]
     drift = odom_start.relative(odom_end).distance(true_start.relative(true_end))  # this walk's, in its frame
+    odometry_times = [convert.seconds_of(m.header.stamp) for m in (odometry[0], odometry[-1], everything[0])]
+    creep = watcher.creep(model, *odometry_times[:2])
+    creep_since_start = watcher.creep(model, odometry_times[2], odometry_times[1])
     print(
         f"strafe {moved.y / (end - begin):.4f} m/s of {reported.applied.vy:.4f}; odom drift {drift * 1000:.2f} mm "
-        f"over {path:.3f} m, {error * 1000:.2f} mm over {since_start:.3f} m since the start"
+        f"over {path:.3f} m (the feet crept {creep * 1000:.2f} mm), {error * 1000:.2f} mm over {since_start:.3f} m "
+        f"since the start (crept {creep_since_start * 1000:.2f} mm)"
     )
-    assert path > 0.1 and drift <= 0.02 * path
+    # The drift of a strafe is the feet's creep: in pybullet a support foot slides some 0.2 mm and turns
+    # 0.2 deg per step, about one corner pad, so 10 steps creep by some 1.5 % of the way (2.3-2.5 mm here,
+    # more on a loaded machine). The gyro sees the turn, nothing sees the slide: what odom may miss is
+    # that, plus the gyro's heading noise over the walk (1 mm). Since the start, within bench teleop's 2 %.
+    assert path > 0.1 and drift <= creep + 0.001
     assert error <= 0.02 * since_start

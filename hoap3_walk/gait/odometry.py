@@ -7,7 +7,9 @@ foot has landed and becomes the support foot, its pose in `odom` is measured fro
 double support just before (both feet flat on the floor, the legs' FK giving their true relative
 placement), and it becomes the anchor. This is what walk engines call walk-engine odometry (e.g.
 Bit-Bots' `walk_engine_odometry`); it sees what the joints did, including a step that landed short, but
-not a foot slipping on the floor.
+not a foot slipping on the floor. In pybullet a support foot creeps: strafing, it slides some 0.2 mm and
+turns some 0.2 degrees per step about one corner pad (measured against the ground truth); the gyro sees
+the turn, no sensor here sees the slide, so a strafe's odometry drifts by that (about 1.5 % of the way).
 
 Frames (REP-105, REP-120): `odom` is fixed on the floor where the odometry was reset; base_footprint
 is on the floor at the midpoint of the two soles, at their mean heading (as `follow.steps.midpoint`,
