@@ -70,6 +70,7 @@ def executable(name: str) -> str:
 # HOAP3_TEST_OUTPUT=all adds it to every test's report (shown with `pytest -rA`).
 _COLLECTED: list["CollectedOutput"] = []
 REPORTED_OUTPUT_CHARS = 6000  # the last characters of each process's output in a failure report
+READ_TO_END = 5.0  # s the output reader is given, after a process ended, to read the rest of its pipe
 
 
 class CollectedOutput:
@@ -91,6 +92,17 @@ class CollectedOutput:
     @property
     def output(self) -> str:
         return "".join(self.lines)
+
+    def wait(self, timeout: float) -> int:
+        """The exit status, once the process ended within `timeout` (s) and its output is read to the end.
+
+        A process's last lines may still be in the pipe when it has ended: `output` holds them only once
+        the reader met the end (bounded: a child that keeps the pipe open must not hold the test).
+        subprocess.TimeoutExpired if the process did not end.
+        """
+        code = self.process.wait(timeout)
+        self.reader.join(timeout=READ_TO_END)
+        return code
 
 
 @pytest.hookimpl(hookwrapper=True)

@@ -248,8 +248,8 @@ def test_nothing_is_sent_before_joint_states_then_one_tick_per_tick_from_the_mea
 def test_bad_urdf_and_bad_parameters_are_clear_start_up_errors(start_node):
     urdf = start_node("interpolator", "urdf_file:=/nonexistent/hoap3.urdf")
     batch = start_node("interpolator", "batch_ticks:=0")
-    assert urdf.process.wait(60) == 1 and "/nonexistent/hoap3.urdf" in urdf.output
-    assert batch.process.wait(60) == 1 and "batch_ticks" in batch.output
+    assert urdf.wait(60) == 1 and "/nonexistent/hoap3.urdf" in urdf.output
+    assert batch.wait(60) == 1 and "batch_ticks" in batch.output
 
 
 def status_value(streams, key):

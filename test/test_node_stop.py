@@ -33,7 +33,7 @@ def stop_and_time(process, signum: int) -> float:
     start = time.monotonic()
     process.process.send_signal(signum)
     try:
-        process.process.wait(timeout=GONE_WITHIN)
+        process.wait(timeout=GONE_WITHIN)
     except subprocess.TimeoutExpired:
         pytest.fail(f"still running {GONE_WITHIN:g} s after {signal.Signals(signum).name}:\n{process.output}")
     return time.monotonic() - start
@@ -165,7 +165,7 @@ def test_a_cli_command_whose_teardown_hangs_ends_at_the_deadline_with_its_output
     )
     process = NodeProcess.of_command([sys.executable, str(script)])
     try:
-        process.process.wait(timeout=45)  # start-up (imports, rclpy.init) and the deadline
+        process.wait(timeout=45)  # start-up (imports, rclpy.init) and the deadline
     except subprocess.TimeoutExpired:
         pytest.fail(f"the command still runs 45 s after it started:\n{process.output}")
     finally:

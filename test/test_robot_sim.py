@@ -206,7 +206,7 @@ def test_reset_stands_a_fallen_robot_up_again(sim):
 
 def test_missing_urdf_is_a_clear_start_up_error(start_node):
     process = start_node("robot_sim", "urdf_file:=/nonexistent/hoap3.urdf", "world_file:=none")
-    assert process.process.wait(60) == 1
+    assert process.wait(60) == 1
     assert "/nonexistent/hoap3.urdf: no such URDF file" in process.output
 
 
@@ -216,7 +216,7 @@ def test_malformed_world_file_is_a_clear_start_up_error(start_node, tmp_path):
         "bounds: [0, 0, 4, 3]\nobstacles:\n  - {type: box, x: 1.0, y: .nan, yaw: 0, size: [0.2, 0.2], height: 0.3}\n"
     )
     process = start_node("robot_sim", f"world_file:={world}")
-    assert process.process.wait(60) == 1
+    assert process.wait(60) == 1
     assert "broken_world.yaml" in process.output and "finite" in process.output
 
 

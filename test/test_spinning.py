@@ -24,5 +24,5 @@ def test_a_node_works_on_either_executor(start_node, listener, executor):
 )
 def test_an_executor_that_is_not_offered_is_refused_with_the_choices(start_node, tmp_path, node, choice, allowed):
     process = start_node(node, f"executor:={choice}", f"output:={tmp_path / 'run.mcap'}")
-    assert process.process.wait(60) == 1, process.output
+    assert process.wait(60) == 1, process.output
     assert f"executor must be one of {allowed}, got '{choice}'" in process.output

@@ -114,8 +114,8 @@ def test_a_silent_gamepad_with_the_button_held_is_stopped(gamepad):
 
 def test_bad_parameters_stop_the_node_with_a_reason(start_node):
     process = start_node("teleop_joy", "axis_linear_y:=1")
-    assert process.process.wait(timeout=60) == 1
+    assert process.wait(timeout=60) == 1
     assert "the same axis drives two components" in process.output
     process = start_node("teleop_joy", "deadman_button:=-3")
-    assert process.process.wait(timeout=60) == 1
+    assert process.wait(timeout=60) == 1
     assert "deadman_button" in process.output

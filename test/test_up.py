@@ -46,9 +46,7 @@ class Up(CollectedOutput):
         return pids
 
     def finish(self, timeout: float = 60.0) -> int:
-        code = self.process.wait(timeout)
-        self.reader.join(5)
-        return code
+        return self.wait(timeout)
 
     def kill(self) -> None:
         if self.process.poll() is None:
