@@ -126,3 +126,26 @@ def test_a_batch_planned_wholly_in_the_past_is_dropped_and_starts_the_lockstep(b
 def test_unstamped_or_future_batches_are_applied_after_what_is_buffered(buffer, start, now):
     result = buffer.add(batch(10), wall=100.0, posture_now=stance_angles(), start=start, now=now)
     assert (result.accepted, result.late) == (10, 0)
+
+
+def test_each_result_says_what_to_log_once_per_reason_within_the_log_period(buffer):
+    nan = stance_angles()
+    nan[3] = math.nan
+    refused = buffer.add([nan], wall=100.0, posture_now=stance_angles())
+    assert refused.warnings == ["joint_commands refused: point 0 has NaN or infinite positions"]
+    assert refused.infos == []
+    assert buffer.add([nan], wall=101.0, posture_now=stance_angles()).warnings == []  # said 1 s ago
+    assert buffer.add([np.zeros(3)], wall=101.0, posture_now=stance_angles()).warnings  # another reason
+    late = buffer.add(batch(10), wall=101.5, posture_now=stance_angles(), start=1.0, now=1.25)
+    assert late.infos == [
+        "joint_commands late: 10 ticks planned from 1.000 s dropped, the clock is at 1.250 s "
+        "(the sender's view of the clock lags)"
+    ]
+    assert buffer.add(batch(10), wall=102.0, posture_now=stance_angles(), start=1.0, now=1.3).infos == []
+    assert buffer.add([nan], wall=102.0, posture_now=stance_angles()).warnings  # 2 s after it was said
+    beyond = stance_angles()
+    beyond[0] = 10.0
+    clamped = buffer.add([beyond], wall=103.0, posture_now=stance_angles())
+    assert clamped.accepted == 1 and clamped.warnings == ["joint_commands beyond the joint limits were clamped to them"]
+    accepted = buffer.add(batch(2), wall=103.1, posture_now=stance_angles())
+    assert accepted.accepted == 2 and accepted.infos == accepted.warnings == []

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import sys
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +39,7 @@ from visualization_msgs.msg import MarkerArray
 from hoap3_walk.interfaces import convert
 from hoap3_walk.nodes.convert import imu_msg, joint_state_msg, obstacle_markers, pose_stamped, stamp, wrench_msg
 from hoap3_walk.nodes.diagnostics import TOPIC as DIAGNOSTICS
-from hoap3_walk.nodes.diagnostics import status_message
+from hoap3_walk.nodes.diagnostics import log_lines, status_message
 from hoap3_walk.nodes.params import declare_all, refuse_non_finite
 from hoap3_walk.nodes.qos import LATCHED
 from hoap3_walk.nodes.run import run
@@ -52,14 +51,12 @@ from hoap3_walk.sim.node_parameters import (
     sensor_problem,
     sim_config,
 )
-from hoap3_walk.sim.pacing import WallPacer
+from hoap3_walk.sim.physics_loop import PhysicsLoop
 from hoap3_walk.sim.robot import HoapSim
 from hoap3_walk.sim.world_setup import populate, world_start
-from hoap3_walk.throttle import LogThrottle
 from hoap3_walk_msgs.msg import FootPressure, ObstacleArray
 
 SENSOR_DEPTH = 100  # a reliable writer keeps this many samples for a reader that falls behind for a moment
-PACE_CHECK = 0.1  # s: the longest pause between looks at realtime_factor (a new factor applies within this)
 
 
 def refuse_bad_sensor_values(parameters: list[Parameter]) -> SetParametersResult:
@@ -90,16 +87,16 @@ class RobotSim(Node):
         order = ("clock", "joint_states", "imu", "foot_pressure", "status", "tracking")  # within a tick
         rates = {name: values.get(f"rates.{name}", 1.0) for name in order}  # status: once a second
         self.schedule = PublishSchedule.from_rates(rates, self.physics_dt)
-        self.lock = threading.Lock()
-        self.arrived = threading.Condition()
-        self.commands = CommandBuffer(
+        commands = CommandBuffer(
             self.sim.lower,
             self.sim.upper,
             command_wait=values["command_wait"],
             wait_for_commands=values["wait_for_commands"],
             tick=self.physics_dt,
         )
-        self.log_throttle = LogThrottle(period=2.0)  # each reason at most every 2 s
+        self.loop = PhysicsLoop(
+            self.sim, commands, self.publish_due, lambda: self.get_parameter("realtime_factor").value
+        )
         self.add_post_set_parameters_callback(self.on_parameters_set)
 
         self.clock_pub = self.create_publisher(Clock, "/clock", 10)
@@ -125,7 +122,6 @@ class RobotSim(Node):
             convert.obstacle_array([] if self.world is None else self.world.obstacles, "map", self.sim.time)
         )
         self.obstacle_markers_pub.publish(obstacle_markers(self.world, self.now_stamp()))
-        self.stopping = threading.Event()
         self.thread = threading.Thread(target=self.run, name="physics", daemon=True)
         self.thread.start()
         self.get_logger().info(
@@ -141,7 +137,7 @@ class RobotSim(Node):
 
     def on_parameters_set(self, parameters: list[Parameter]) -> None:
         """Apply new sensor noise, biases or seed (checked before they were set)."""
-        with self.lock:
+        with self.loop.lock:
             for parameter in parameters:
                 if parameter.name in SENSOR_PARAMETERS:
                     config = apply_sensor_parameter(self.sim.config, parameter.name, parameter.value)
@@ -154,31 +150,11 @@ class RobotSim(Node):
         except ValueError as error:
             self.get_logger().warn(f"joint_commands refused: {error}", throttle_duration_sec=2.0)
             return
-        with self.lock:  # between two step batches: sim.time is when the next buffered tick is applied
-            clock = self.sim.time
-            result = self.commands.add(postures, time.monotonic(), self.sim.joint_positions(), start=planned, now=clock)
-        wall = time.monotonic()
-        if result.refused and self.log_throttle.admit(result.refused, wall):
-            self.get_logger().warn(f"joint_commands refused: {result.refused}")
-        elif result.dropped and self.log_throttle.admit("dropped", wall, 0.5):
-            self.get_logger().info(f"joint_commands dropped: {result.dropped}")
-        elif result.late and self.log_throttle.admit("late", wall):
-            self.get_logger().info(
-                f"joint_commands late: {result.late} ticks planned from {planned:.3f} s dropped, the clock is at "
-                f"{clock:.3f} s (the sender's view of the clock lags)"
-            )
-        elif result.clamped and self.log_throttle.admit("clamped", wall):
-            self.get_logger().warn("joint_commands beyond the joint limits were clamped to them")
-        if result.accepted:
-            with self.arrived:
-                self.arrived.notify_all()
+        log_lines(self, self.loop.add_commands(postures, planned))
 
     def on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Stand the robot at its start pose again and forget queued commands."""
-        with self.lock:
-            self.commands.reset(time.monotonic())
-            self.sim.reset(*self.start)
-            self.resets_pub.publish(Header(stamp=self.now_stamp(), frame_id="map"))
+        self.loop.reset(self.start, lambda t: self.resets_pub.publish(Header(stamp=stamp(t), frame_id="map")))
         response.success = True
         response.message = f"robot standing at {self.start}"
         self.get_logger().info(response.message)
@@ -187,36 +163,13 @@ class RobotSim(Node):
     # --- the physics thread ---------------------------------------------------------------------------
 
     def run(self) -> None:
-        """Step the physics, apply one command per tick, publish the sensors when due, pace to the wall."""
+        """The physics thread: `sim.physics_loop` until the node is destroyed or the context shut down."""
         try:
-            self._run()
+            self.loop.run(rclpy.ok)
         except Exception:
-            if self.context.ok() and not self.stopping.is_set():
+            if self.context.ok() and not self.loop.stopping.is_set():
                 raise
             # Ctrl-C shut the context down between a check and a publish: a normal end
-
-    def _run(self) -> None:
-        batch = max(1, round(0.005 / self.physics_dt))
-        pacer = WallPacer()
-        while not self.stopping.is_set() and rclpy.ok():
-            wait = self.commands.wait_time(batch, time.monotonic())
-            if wait > 0:
-                # the lockstep (sim.lockstep); the pacer makes up a short wait afterwards, so the pace stays
-                # realtime on average
-                with self.arrived:
-                    self.arrived.wait_for(lambda: self.commands.holds(batch) or self.stopping.is_set(), timeout=wait)
-            with self.lock:
-                for _ in range(batch):
-                    command = self.commands.next_tick()
-                    if command is not None:
-                        self.sim.set_command(command)
-                    self.sim.step()
-                    self.publish_due()
-            # in short naps: a new realtime_factor (the pacer starts a new schedule for it) ends a long pause
-            pause = pacer.sleep_for(self.sim.time, time.monotonic(), self.get_parameter("realtime_factor").value)
-            while pause > 0 and not self.stopping.is_set():
-                self.stopping.wait(min(pause, PACE_CHECK))
-                pause = pacer.sleep_for(self.sim.time, time.monotonic(), self.get_parameter("realtime_factor").value)
 
     def publish_due(self) -> None:
         """Publish every stream whose period divides the current tick."""
@@ -240,7 +193,7 @@ class RobotSim(Node):
 
     def publish_status(self, now) -> None:
         """Once a simulated second: ticks applied from commands, held (no command queued), dropped; fallen."""
-        health = sim_health(self.sim.time, self.sim.ticks, self.commands, self.sim.has_fallen())
+        health = sim_health(self.sim.time, self.sim.ticks, self.loop.commands, self.sim.has_fallen())
         msg = DiagnosticArray(status=[status_message(self.get_name(), health)])
         msg.header.stamp = now
         self.status_pub.publish(msg)
@@ -256,9 +209,7 @@ class RobotSim(Node):
 
     def destroy_node(self) -> None:
         """Stop the physics thread before the publishers go away."""
-        self.stopping.set()
-        with self.arrived:
-            self.arrived.notify_all()
+        self.loop.stop()
         if self.thread.is_alive():
             self.thread.join(timeout=2.0)
         self.sim.close()

@@ -21,6 +21,8 @@ which command each tick applies. The robot_sim node converts messages and runs t
   time base): the lockstep keeps them in order.
 - Reset: the buffer is cleared; for `reset_grace` s of wall time a batch that starts more than
   `reset_match` rad from the posture the robot was stood in was made for the fallen robot: dropped.
+- What to say: each result carries the one line to log about it (`infos`, `warnings`), rate-limited per
+  reason, so that a sender that keeps sending the same bad batch does not flood the log.
 """
 
 from __future__ import annotations
@@ -33,10 +35,12 @@ import numpy as np
 
 from hoap3_walk.diagnostics import Health, Level, format_value
 from hoap3_walk.model.joints import NUM_JOINTS
+from hoap3_walk.throttle import LogThrottle
 
 MAX_BUFFERED_TICKS = 2000  # 2 s of commands at 1 ms; older ticks are dropped (and counted) beyond that
 RESET_GRACE = 2.0  # s (wall) after a reset in which batches made for the robot before it are dropped ...
 RESET_MATCH = 0.05  # rad: ... recognised by starting this far from the posture the robot was reset to
+LOG_PERIOD = 2.0  # s (wall) between two lines of one reason; dropped batches: a quarter of it
 
 
 @dataclass
@@ -49,6 +53,8 @@ class BatchResult:
     clamped: bool = False  # some values were beyond the joint limits and were clamped
     overflow: int = 0  # older ticks dropped to make room
     late: int = 0  # ticks dropped because their planned time had passed
+    infos: list[str] = field(default_factory=list)  # what to log about it (at most one line, rate-limited)
+    warnings: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -69,6 +75,7 @@ class CommandBuffer:
     applied: int = 0
     dropped: int = 0
     late: int = 0
+    throttle: LogThrottle = field(default_factory=lambda: LogThrottle(period=LOG_PERIOD))
 
     def add(
         self,
@@ -83,8 +90,20 @@ class CommandBuffer:
         `posture_now`: the robot's joint angles (rad), to recognise a batch made before a reset. `start` (s,
         simulated): when the first posture is planned (None: right after what is buffered); `now` (s): the
         simulated time at which the next tick applied starts. Postures planned before the end of what is
-        buffered are late: dropped (`BatchResult.late`).
+        buffered are late: dropped (`BatchResult.late`). The result says what to log about it.
         """
+        result = self._add(postures, wall, posture_now, start, now)
+        self._say(result, wall, start, now)
+        return result
+
+    def _add(
+        self,
+        postures: list[np.ndarray],
+        wall: float,
+        posture_now: np.ndarray,
+        start: float | None,
+        now: float | None,
+    ) -> BatchResult:
         for k, values in enumerate(postures):
             values = np.asarray(values, dtype=float)
             if values.shape != (NUM_JOINTS,):
@@ -118,6 +137,20 @@ class CommandBuffer:
             self.dropped += 1
             result.overflow += 1
         return result
+
+    def _say(self, result: BatchResult, wall: float, start: float | None, now: float | None) -> None:
+        """Put into `result` the line to log about it, if its reason was not said within the throttle's period."""
+        if result.refused and self.throttle.admit(result.refused, wall):
+            result.warnings.append(f"joint_commands refused: {result.refused}")
+        elif result.dropped and self.throttle.admit("dropped", wall, LOG_PERIOD / 4):
+            result.infos.append(f"joint_commands dropped: {result.dropped}")
+        elif result.late and self.throttle.admit("late", wall):
+            result.infos.append(
+                f"joint_commands late: {result.late} ticks planned from {start:.3f} s dropped, the clock is at "
+                f"{now:.3f} s (the sender's view of the clock lags)"
+            )
+        elif result.clamped and self.throttle.admit("clamped", wall):
+            result.warnings.append("joint_commands beyond the joint limits were clamped to them")
 
     def _late_ticks(self, count: int, start: float | None, now: float | None) -> int:
         """How many of `count` ticks planned from `start` (s) come before the end of the buffer (from `now`)."""
