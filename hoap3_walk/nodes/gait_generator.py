@@ -49,13 +49,7 @@ from hoap3_walk.gait.node_parameters import (
     generator_config,
     runner_config,
 )
-from hoap3_walk.gait.runner import (
-    Footprints,
-    GaitRunner,
-    Output,
-    PostureCommand,
-    StateReport,
-)
+from hoap3_walk.gait.runner import GaitRunner, Output
 from hoap3_walk.interfaces import convert
 from hoap3_walk.model.joints import JOINT_NAMES, joint_table
 from hoap3_walk.nodes.convert import footprint_markers, matrix_from_pose, seconds
@@ -125,13 +119,20 @@ class GaitGeneratorNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def publish(self, out: Output) -> None:
-        """Publish the postures, states and footprints of `out`, and log its lines."""
+        """Publish the postures, states, footprints, envelopes and odometry of `out`, and log its lines.
+
+        A posture's move starts at its header.stamp (zero: at once) and lasts its duration; a state is
+        stamped with the simulated time its posture is reached; footprints are the landed (grey) and the
+        planned (blue) soles in `map`; an envelope is stamped with the simulated time now.
+        """
         for command in out.postures:
-            self.publish_posture(command)
+            msg = convert.posture_target_msg(JOINT_NAMES, command.q, start=command.start, duration=command.duration)
+            self.targets_pub.publish(msg)
         for report in out.states:
-            self.publish_state(report)
+            self.state_pub.publish(convert.gait_state_of_report(report, self.runner.generator.params, FRAME))
         for footprints in out.footprints:
-            self.publish_footprints(footprints)
+            stamp = self.get_clock().now().to_msg()
+            self.footprints_pub.publish(footprint_markers(footprints.landed, footprints.planned, stamp))
         for envelope in out.envelopes:
             self.publish_envelope(envelope)
         for estimate in out.odometry:
@@ -196,27 +197,9 @@ class GaitGeneratorNode(Node):
         """A wait for the balance offset that lasted balance_wait (wall): go on open loop."""
         self.publish(self.runner.on_wall_check(self.now(), time.monotonic()))
 
-    # --- outputs ------------------------------------------------------------------------------------
-
-    def publish_posture(self, command: PostureCommand) -> None:
-        """One posture on joint_targets: the move starts at header.stamp (zero: at once) and lasts `duration`."""
-        self.targets_pub.publish(
-            convert.posture_target_msg(JOINT_NAMES, command.q, start=command.start, duration=command.duration)
-        )
-
-    def publish_state(self, report: StateReport) -> None:
-        """The gait state of a posture (stamped with the simulated time it is reached), or of a fall."""
-        self.state_pub.publish(convert.gait_state_of_report(report, self.runner.generator.params, FRAME))
-
     def publish_envelope(self, envelope: Envelope) -> None:
         """The velocity envelope on gait/envelope (latched), stamped with the simulated time now."""
         self.envelope_pub.publish(convert.velocity_envelope_msg(envelope, max(self.now(), 0.0)))
-
-    def publish_footprints(self, footprints: Footprints) -> None:
-        """Landed footprints (grey) and the planned one (blue) as foot-sized boxes in `map`."""
-        self.footprints_pub.publish(
-            footprint_markers(footprints.landed, footprints.planned, self.get_clock().now().to_msg())
-        )
 
 
 def main(args: list[str] | None = None) -> int:

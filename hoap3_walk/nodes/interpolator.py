@@ -44,8 +44,6 @@ underruns (robot_sim may have run dry), the lead (s).
 
 from __future__ import annotations
 
-import functools
-import math
 import sys
 import time
 
@@ -53,20 +51,17 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType, TimeJump
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_sensor_data
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool, Header
 from trajectory_msgs.msg import JointTrajectory
 
 from hoap3_walk.interfaces import convert
-from hoap3_walk.model.joints import NUM_JOINTS, angles_to_encoder, joint_table
-from hoap3_walk.nodes.convert import joint_commands_msg, seconds, stamp
+from hoap3_walk.model.joints import joint_table
+from hoap3_walk.nodes.convert import joint_commands_msg, stamp
 from hoap3_walk.nodes.diagnostics import TOPIC as DIAGNOSTICS
 from hoap3_walk.nodes.diagnostics import log_lines, status_message
+from hoap3_walk.nodes.latest_sensors import LatestSensors
 from hoap3_walk.nodes.params import declare_all, refuse_non_finite
 from hoap3_walk.nodes.qos import LATCHED
 from hoap3_walk.nodes.run import run
@@ -76,9 +71,7 @@ from hoap3_walk.realtime.module import Output, RealtimeConfig, RealtimeModule, T
 from hoap3_walk.realtime.node_parameters import INTERPOLATOR_PARAMETERS
 from hoap3_walk.realtime.posture_queue import PostureQueue
 from hoap3_walk.resources import urdf_path
-from hoap3_walk_msgs.msg import DataLog, FootPressure, PostureTarget
-
-NUM_FSR = 8
+from hoap3_walk_msgs.msg import DataLog, PostureTarget
 
 
 class Interpolator(Node):
@@ -104,10 +97,6 @@ class Interpolator(Node):
         self.module = RealtimeModule(queue, config, values["default_step_size"])
         self.add_post_set_parameters_callback(self.on_parameters_set)
 
-        self.fsr = np.full(NUM_FSR, math.nan)
-        self.accel = np.full(3, math.nan)
-        self.gyro = np.full(3, math.nan)
-        self.encoder = np.full(NUM_JOINTS, math.nan)
         self.from_start = [convert.duration_msg((j + 1) * tick) for j in range(batch_ticks)]
 
         self.commands_pub = self.create_publisher(JointTrajectory, "joint_commands", 20)
@@ -118,30 +107,7 @@ class Interpolator(Node):
         self.feeding_pub.publish(Bool(data=False))
         self.create_subscription(PostureTarget, "joint_targets", self.on_target, 50)
         self.create_subscription(Header, "robot_sim/resets", self.on_reset, 10)
-        # The sensors are only read for the data log (once per posture): keep their latest bytes and
-        # deserialize on demand, which saves most of this process's time per sensor message.
-        self.raw: dict[str, bytes | None] = {"joint_states": None, "imu/data_raw": None, "foot_pressure": None}
-        self.decoded: dict[str, bytes | None] = dict(self.raw)
-        # Best effort (the sensor data QoS) matches any publisher, so these need no QoS event handlers,
-        # which would cost every turn of the executor.
-        quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
-        self.create_subscription(
-            JointState,
-            "joint_states",
-            self.on_raw_joint_states,
-            qos_profile_sensor_data,
-            raw=True,
-            event_callbacks=quiet,
-        )
-        for topic, msg_type in (("imu/data_raw", Imu), ("foot_pressure", FootPressure)):
-            self.create_subscription(
-                msg_type,
-                topic,
-                functools.partial(self.raw.__setitem__, topic),
-                qos_profile_sensor_data,
-                raw=True,
-                event_callbacks=quiet,
-            )
+        self.sensors = LatestSensors(self, self.refuse, self.on_joint_states, lambda: self.module.wants_joint_states)
         self.create_timer(1.0, self.publish_status)
         # While the module waits for postures the clock may stand still: a wall-clock check ends the wait.
         self.create_timer(0.05, self.on_wait_check, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
@@ -173,7 +139,7 @@ class Interpolator(Node):
         for batch in out.batches:
             self.commands_pub.publish(joint_commands_msg(stamp(batch.start), batch.angles, self.from_start))
         if out.taken:
-            self.read_sensors()
+            self.sensors.read()
             now = self.now()
             for taken in out.taken:
                 self.publish_data_log(taken, now)
@@ -213,58 +179,14 @@ class Interpolator(Node):
             return
         self.publish(self.module.on_posture(angles, step_size, duration, start, self.now(), wall, self.subscribed()))
 
-    def on_raw_joint_states(self, data: bytes) -> None:
-        """Keep the latest joint_states; until started, each one is read (the start waits for them)."""
-        self.raw["joint_states"] = data
-        if self.module.wants_joint_states:
-            self.read_sensors()
-
-    def read_sensors(self) -> None:
-        """Deserialize and check the sensor messages that came since the last call."""
-        readers = {
-            "joint_states": (JointState, self.on_joint_states),
-            "imu/data_raw": (Imu, self.on_imu),
-            "foot_pressure": (FootPressure, self.on_foot_pressure),
-        }
-        for topic, (msg_type, read) in readers.items():
-            data = self.raw[topic]
-            if data is not None and data is not self.decoded[topic]:
-                self.decoded[topic] = data
-                try:
-                    msg = deserialize_message(data, msg_type)
-                except Exception as error:  # the bytes are outside input: never let them end the node
-                    self.refuse(topic, f"cannot deserialize: {error}")
-                    continue
-                read(msg)
-
     def refuse(self, topic: str, reason: str) -> None:
         """Log why a sensor message was refused (rate-limited)."""
         self.publish(self.module.refuse(topic, reason, time.monotonic()))
 
-    def on_joint_states(self, msg: JointState) -> None:
-        """Keep the encoder values; while starting they start the interpolation."""
-        try:
-            angles = convert.joint_angles_of(msg)
-        except ValueError as error:
-            self.refuse("joint_states", str(error))
-            return
-        self.encoder = angles_to_encoder(angles)
+    def on_joint_states(self, angles: np.ndarray, stamp: float) -> None:
+        """A joint measurement (rad, at `stamp` s): while starting, it starts the interpolation."""
         if self.module.wants_joint_states:
-            self.publish(self.module.on_joint_states(angles, seconds(msg.header.stamp), self.now()))
-
-    def on_imu(self, msg: Imu) -> None:
-        """Keep the latest accelerometer (m/s^2) and gyro (rad/s) values."""
-        try:
-            self.accel, self.gyro = convert.imu_of(msg)
-        except ValueError as error:
-            self.refuse("imu/data_raw", str(error))
-
-    def on_foot_pressure(self, msg: FootPressure) -> None:
-        """Keep the latest 8 FSR forces (N)."""
-        try:
-            self.fsr = convert.foot_pressure_of(msg)
-        except ValueError as error:
-            self.refuse("foot_pressure", str(error))
+            self.publish(self.module.on_joint_states(angles, stamp, self.now()))
 
     # --- output ---------------------------------------------------------------------------------------
 
@@ -277,10 +199,10 @@ class Interpolator(Node):
             sequence=event.sequence,
             steps=event.steps,
             step_size=event.step_size,
-            fsr=self.fsr,
-            accel=self.accel,
-            gyro=self.gyro,
-            encoder=self.encoder,
+            fsr=self.sensors.fsr,
+            accel=self.sensors.accel,
+            gyro=self.sensors.gyro,
+            encoder=self.sensors.encoder,
             command=event.target,
         )
         self.log_pub.publish(convert.data_log_msg(record))

@@ -74,6 +74,7 @@ from hoap3_walk.nodes.qos import message_class, request_qos, to_core_qos
 from hoap3_walk.nodes.run import START_ERRORS, run
 from hoap3_walk.progress import counter
 from hoap3_walk.resources import urdf_path
+from hoap3_walk.throttle import LogThrottle
 
 
 def default_output(now: float | None = None) -> Path:
@@ -122,7 +123,7 @@ class Recorder(Node):
         self.failed: Future = Future()
         self.error: BagError | None = None
         self._recorded: dict[str, Any] = {}
-        self._warned: dict[str, float] = {}
+        self._throttle = LogThrottle(period=5.0)
         self._tf = self._load_model(values["urdf"]) if values["tf"] else None
         if self._tf is not None:
             self.writer.add_topic(TF_TOPIC, TF_TYPE, [TF_QOS])
@@ -158,13 +159,6 @@ class Recorder(Node):
     def _model_of_description(self, text: str) -> tuple[TfGenerator, str]:
         model = RobotModel(parse_urdf(text, self.description_topic))
         return tf_generator(model), model.urdf.name
-
-    def _warn(self, key: str, text: str, period: float = 5.0) -> None:
-        """Log a warning at most once per `period` s for the same `key` (bad input must not flood the log)."""
-        now = time.monotonic()
-        if now - self._warned.get(key, -1e9) >= period:
-            self._warned[key] = now
-            self.get_logger().warning(text)
 
     # -- discovery ------------------------------------------------------------------------------------
     def _discover(self) -> None:
@@ -216,8 +210,9 @@ class Recorder(Node):
             if self._tf is not None:
                 for write in self._tf_writes(topic, data):
                     self.writer.write(write.topic, encode_tf_message(write.transforms), log_time, publish_time)
-                for key, text, period in self._tf.take_warnings():
-                    self._warn(key, text, period)
+                for key, text, period in self._tf.take_warnings():  # bad input must not flood the log
+                    if self._throttle.admit(key, time.monotonic(), period):
+                        self.get_logger().warning(text)
         except BagWriteError as error:
             self._fail(error)
 
