@@ -11,7 +11,7 @@ the player's end). Bad values of each kind (NaN, out of range, wrong type or len
 refused with a reason and change nothing. Every case puts the old value back at its end.
 
 The nodes are not spun: their callbacks run only when a test calls them, so nothing races the checks.
-robot_sim's physics thread runs (it is how robot_sim runs), so its probes hold the node's lock.
+robot_sim's physics thread runs (it is how robot_sim runs), so its probes hold the physics loop's lock.
 """
 
 from __future__ import annotations
@@ -166,7 +166,7 @@ LOADED = 3.0  # N: an FSR pad carrying this much is far from the clip at 0 N for
 
 def fsr_noise(node: RobotSim, samples: int = 100) -> np.ndarray:
     """FSR noise (N) of `samples` draws at one physical state (the lock holds the physics), loaded pads only."""
-    with node.lock:
+    with node.loop.lock:
         truth = np.concatenate([f.fsr for f in node.sim.feet(noisy=False).values()])
         noisy = np.array([np.concatenate([f.fsr for f in node.sim.feet().values()]) for _ in range(samples)])
     loaded = truth > LOADED
@@ -176,7 +176,7 @@ def fsr_noise(node: RobotSim, samples: int = 100) -> np.ndarray:
 
 def imu_samples(node: RobotSim, samples: int = 200) -> tuple[np.ndarray, np.ndarray]:
     """Accelerometer and gyro samples at one physical state: what differs between them is the noise."""
-    with node.lock:
+    with node.loop.lock:
         node.sim.imu()  # the acceleration averages over the time since the previous sample: none from here on
         drawn = [node.sim.imu() for _ in range(samples)]
     return np.array([a for a, _ in drawn]), np.array([g for _, g in drawn])
@@ -220,7 +220,7 @@ def expect_mean_shift(tolerance: float, mean: Callable[[RobotSim], np.ndarray]):
 def expect_seeded_noise(node, old, new, baseline) -> None:
     """The FSR noise drawn now is a stretch of the normal numbers of a generator seeded `new`."""
     std = node.sim.config.fsr_noise_std
-    with node.lock:
+    with node.loop.lock:
         truth = np.concatenate([f.fsr for f in node.sim.feet(noisy=False).values()])
         noisy = np.concatenate([f.fsr for f in node.sim.feet().values()])
     loaded = truth > LOADED
