@@ -329,7 +329,9 @@ def test_a_client_publishes_a_goal_into_the_graph_and_bad_client_input_is_refuse
         client.ws.send(b"\x01" + struct.pack("<I", 1) + b"\x00\x01\x00\x00\xff")  # not a PoseStamped
         client.ws.send(b"\x01" + struct.pack("<I", 2) + b"{}")  # a refused channel
         client.ws.send(b"\x01" + struct.pack("<I", 7) + b"\x00\x01\x00\x00")  # never advertised
-        assert wait_until(lambda: len(client.statuses) >= 4, 30), client.statuses
+        # five answers: the two refused advertisements, the bridge's two refusals of these messages, and the
+        # SDK's own to channel 7, which it gives at once and so may come before the bridge's
+        assert wait_until(lambda: len(client.statuses) >= 5, 30), client.statuses
         texts = " | ".join(s["message"] for s in client.statuses)
         assert "encoding 'json' is not supported" in texts
         assert "no_such_msgs/msg/Thing is not installed" in texts
