@@ -47,9 +47,10 @@ def test_topic_list_shows_the_graphs_topics_as_ros2_topic_list(graph):
     wanted = {"/joint_states", "/tf", "/tf_static", "/clock"}
     names = until(lambda r: wanted <= set(r.stdout.split()), "topic", "list").stdout.split()
     assert names == sorted(names) and all(n.startswith("/") for n in names)
-    # each run discovers anew: wait until it saw every wanted topic (of two processes), then check the types
+    # each run discovers anew: wait until it saw every topic checked below (of two processes), then check the types
+    checked = wanted | {"/foot_pressure"}
     typed = until(
-        lambda r: wanted <= {line.split(" [")[0] for line in r.stdout.splitlines()}, "topic", "list", "-t"
+        lambda r: checked <= {line.split(" [")[0] for line in r.stdout.splitlines()}, "topic", "list", "-t"
     ).stdout.splitlines()
     assert "/joint_states [sensor_msgs/msg/JointState]" in typed
     assert "/tf [tf2_msgs/msg/TFMessage]" in typed
