@@ -56,19 +56,23 @@ class LatestSensors:
         # which would cost every turn of the executor.
         quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
         for topic, msg_type in TOPICS.items():
+            # joint_states may be wanted at once; the others only keep their bytes, by a C-level call per message
+            keep = (
+                self.on_raw_joint_states if topic == "joint_states" else functools.partial(self.raw.__setitem__, topic)
+            )
             node.create_subscription(
                 msg_type,
                 topic,
-                functools.partial(self.on_raw, topic),
+                keep,
                 qos_profile_sensor_data,
                 raw=True,
                 event_callbacks=quiet,
             )
 
-    def on_raw(self, topic: str, data: bytes) -> None:
-        """Keep the latest bytes of `topic`; joint_states are read at once while `eager()`."""
-        self.raw[topic] = data
-        if topic == "joint_states" and self.eager():
+    def on_raw_joint_states(self, data: bytes) -> None:
+        """Keep the latest joint_states bytes; while `eager()` they are read at once."""
+        self.raw["joint_states"] = data
+        if self.eager():
             self.read()
 
     def read(self) -> None:
