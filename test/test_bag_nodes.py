@@ -460,6 +460,41 @@ def test_sigterm_finishes_the_file_and_topics_that_appear_later_are_recorded(con
     assert reader.topics["/late"].message_count == late_sent
 
 
+def test_what_the_recorder_holds_at_its_stop_is_written(context, tmp_path):
+    """Messages the recorder's subscriptions hold when it stops are drained into the file, not dropped.
+
+    The recorder is built in this process and never spun, so no periodic drain runs: only the one that
+    `close` (the stop's last work) does can write the messages.
+    """
+    from hoap3_walk.nodes.recorder import Recorder
+
+    path = tmp_path / "held.mcap"
+    publisher_node = rclpy.create_node("bag_test_held", context=context)
+    publisher = publisher_node.create_publisher(String, "held_topic", 10)
+    recorder = Recorder(
+        context=context,
+        parameter_overrides=[
+            Parameter("output", value=str(path)),
+            Parameter("topics", value=["/held_topic"]),
+            Parameter("tf", value=False),
+        ],
+    )
+    try:
+        wait_for(
+            lambda: recorder._discover() or publisher.get_subscription_count() > 0, 20.0, "the recorder's subscription"
+        )
+        for i in range(10):
+            publisher.publish(String(data=f"held {i}"))
+        assert publisher.wait_for_all_acked(Duration(seconds=10)), "the recorder did not acknowledge the messages"
+    finally:
+        status = recorder.close()
+        recorder.destroy_node()
+        publisher_node.destroy_node()
+    assert status == 0
+    texts = [deserialize_message(m.data, String).data for m in BagReader(path).messages(topics=["/held_topic"])]
+    assert texts == [f"held {i}" for i in range(10)]
+
+
 def test_record_command_records_the_chosen_topics(context, tmp_path):
     path = tmp_path / "cli.mcap"
     node = rclpy.create_node("bag_test_cli", context=context)

@@ -574,11 +574,19 @@ def test_plots_a_recorded_walk_of_the_real_graph(start_node, listener, tmp_path)
 
     assert wait_until(walked, timeout=90, period=0.05), "3 s of simulated walking did not pass"
     assert any(s.landed.side != s.landed.NONE for s in states), "no step landed"
+
     # cmd_vel stops: the walk ends in standing, which the recording then has whatever the recorder missed at the
-    # start (the writer can match the recorder's reader after the listener saw it: CI once recorded no standing)
-    assert wait_until(lambda: states[-1].phase == GaitState.PHASE_STANDING and sim_now() > end + 0.5, 60), (
-        "the walk did not end standing"
-    )
+    # start (the writer can match the recorder's reader after the listener saw it: CI once recorded no standing).
+    # It is stopped after 0.3 s of standing states, not at the first one: a message the listener has can still
+    # be on its way to the recorder (CI once stopped it at the first and recorded none)
+    def stood(duration: float) -> bool:
+        walked_at = max((i for i, s in enumerate(states) if s.phase != GaitState.PHASE_STANDING), default=None)
+        if walked_at is None or walked_at == len(states) - 1:
+            return False
+        first = states[walked_at + 1].header.stamp
+        return sim_now() - (first.sec + first.nanosec * 1e-9) >= duration
+
+    assert wait_until(lambda: sim_now() > end and stood(0.3), 60), "the walk did not end standing for 0.3 s"
     assert recorder.stop() == 0, recorder.output
 
     run = load_run(BagReader(path), ros_decode)

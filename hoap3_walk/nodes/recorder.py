@@ -25,8 +25,9 @@ executor's wake-up per message cost some 300 µs of Python at the walking graph'
 core); draining costs a take call per message. (rclpy's EventsExecutor, which the other nodes use, drops
 the message info.)
 
-SIGINT and SIGTERM (rclpy's handlers shut the context down) end the recording with a complete file. An
-unwritable output or a full disk is logged as one clear error and the process exits with status 1.
+SIGINT and SIGTERM end the recording with a complete file, the messages the subscriptions hold at that
+moment drained into it first. An unwritable output or a full disk is logged as one clear error and the
+process exits with status 1.
 """
 
 from __future__ import annotations
@@ -265,8 +266,14 @@ class Recorder(Node):
             self.failed.set_result(error)
 
     def close(self) -> int:
-        """Finish the file (metadata, summary, footer). Returns the exit status: 0, or 1 after an error."""
+        """Write what the subscriptions still hold, finish the file (metadata, summary, footer).
+
+        Returns the exit status: 0, or 1 after an error. The last drain takes what arrived since the
+        previous one (up to `drain_period`, more under load): a Ctrl-C must not lose what was received.
+        """
         if not self.writer.closed:
+            if self.error is None:
+                self._drain()
             try:
                 self.writer.close()
             except BagWriteError as error:
