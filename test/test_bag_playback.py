@@ -1,4 +1,4 @@
-"""The player's clock (fake wall clock) and the player's pause / resume / play_next services over DDS."""
+"""The player's clock and schedule (fake wall clock) and its pause / resume / play_next services over DDS."""
 
 import threading
 
@@ -8,8 +8,9 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from hoap3_walk.bag.playback import PlaybackClock
+from hoap3_walk.bag.playback import MAX_NAP, TURN_MESSAGES, Playback, PlaybackClock, SubscriberWait
 from hoap3_walk.bag.qos import QosProfile
+from hoap3_walk.bag.reader import BagMessage
 from hoap3_walk.bag.writer import BagWriter
 
 S = 1_000_000_000  # ns
@@ -53,6 +54,126 @@ def test_bad_rates_are_refused():
         PlaybackClock(rate=0.0)
     with pytest.raises(RuntimeError):
         PlaybackClock().wait(0, 0.0)
+
+
+# -- the schedule: Playback over made-up messages, turned at chosen wall times ------------------------------
+
+
+def message(topic: str, t: float) -> BagMessage:
+    """A recorded message of `topic` at file time `t` s, its data naming both."""
+    return BagMessage(topic, "std_msgs/msg/String", (), int(t * S), int(t * S), f"{topic}@{t}".encode())
+
+
+def played(turn) -> list[bytes]:
+    return [data for _, data in turn.messages]
+
+
+FILE = [message("/a", 0.0), message("/latched", 0.5), message("/a", 1.0), message("/a", 1.5), message("/a", 3.0)]
+
+
+def test_each_message_goes_out_at_its_file_time_over_the_rate_and_the_player_naps_until_the_next():
+    playback = Playback(lambda: FILE, PlaybackClock(rate=2.0), start=0)
+    first = playback.turn(100.0)
+    assert played(first) == [b"/a@0.0"] and not first.finished
+    assert first.nap == MAX_NAP  # the next is 0.25 s away (0.5 s of file at twice the speed): capped
+    early = playback.turn(100.2)
+    assert played(early) == [] and early.nap == pytest.approx(0.05)
+    assert played(playback.turn(100.25)) == [b"/latched@0.5"]
+    assert played(playback.turn(101.0)) == [b"/a@1.0", b"/a@1.5"]  # late: both at once, in order
+    assert playback.turn(101.0).nap == MAX_NAP  # 3.0 s is due at 101.5: the nap is capped
+
+
+def test_the_start_offset_skips_what_is_before_it_but_the_last_latched_message_goes_out_at_the_start():
+    playback = Playback(lambda: FILE, PlaybackClock(), start=int(1.0 * S), latched={"/latched"})
+    first = playback.turn(50.0)
+    assert played(first) == [b"/latched@0.5", b"/a@1.0"]
+    assert first.file_time == int(1.0 * S) and playback.published == 1  # the repeated latched one not counted
+    assert played(playback.turn(50.49)) == []
+    assert played(playback.turn(50.5)) == [b"/a@1.5"]
+    last = playback.turn(52.0)
+    assert played(last) == [b"/a@3.0"] and last.finished and last.nap == 0.0
+    assert playback.turn(60.0).finished and played(playback.turn(60.0)) == []
+
+
+def test_a_pause_holds_the_messages_and_clock_and_play_next_lets_one_out():
+    playback = Playback(lambda: FILE, PlaybackClock(), start=0, clock_period=0.01)
+    assert played(playback.turn(0.0)) == [b"/a@0.0"]
+    assert playback.clock.pause(0.2)
+    paused = playback.turn(5.0)
+    assert played(paused) == [] and paused.clock == int(0.2 * S)  # /clock stands still while paused
+    assert 0.0 <= paused.nap <= 0.01  # the next /clock
+    assert playback.clock.step()
+    assert played(playback.turn(5.005)) == [b"/latched@0.5"]
+    assert played(playback.turn(6.0)) == [] and playback.turn(7.0).clock == int(0.5 * S)
+    assert playback.clock.resume(10.0)
+    assert played(playback.turn(10.5)) == [b"/a@1.0"]  # half a second of file after the resume: no burst
+
+
+def test_clock_goes_out_at_its_period_even_when_every_turn_has_messages_due():
+    dense = [message("/a", i * 0.001) for i in range(20_000)]  # 1 kHz for 20 s
+    playback = Playback(lambda: dense, PlaybackClock(rate=100.0), start=0, clock_period=0.01)
+    clocks, wall = [], 0.0
+    while not (turn := playback.turn(wall)).finished:
+        if turn.clock is not None:
+            clocks.append((wall, turn.clock))
+        assert len(turn.messages) <= TURN_MESSAGES
+        wall += max(turn.nap, 0.001)
+    assert playback.published == len(dense)
+    assert len(clocks) >= 19  # 0.2 s of wall time at 100 Hz
+    assert [c for _, c in clocks] == sorted(c for _, c in clocks)
+
+
+def test_a_full_turn_returns_at_once_and_the_rest_goes_out_in_the_next():
+    burst = [message("/a", 1.0) for _ in range(TURN_MESSAGES + 5)]
+    playback = Playback(lambda: burst, PlaybackClock(), start=0)
+    first = playback.turn(0.0)
+    assert first.messages == [] and first.nap == MAX_NAP  # nothing due for 1 s
+    full = playback.turn(1.0)
+    assert len(full.messages) == TURN_MESSAGES and full.nap == 0.0 and not full.finished
+    rest = playback.turn(1.0)
+    assert len(rest.messages) == 5 and rest.finished
+
+
+def test_a_loop_plays_pass_after_pass_and_ends_after_the_pass_in_which_it_was_switched_off():
+    opened = []
+
+    def open_file():
+        opened.append(1)
+        return [message("/a", 0.0), message("/a", 0.1)]
+
+    playback = Playback(open_file, PlaybackClock(), start=0, loop=True)
+    wall, out = 0.0, []
+    while len(out) < 6:
+        out += played(playback.turn(wall))
+        wall += 0.05
+    assert out[:6] == [b"/a@0.0", b"/a@0.1"] * 3 and playback.passes == len(opened) >= 3
+    playback.loop = False
+    while not playback.turn(wall).finished:
+        wall += 0.05
+        assert wall < 10.0, "the playback did not end"
+    assert playback.published >= len(out) and playback.published % 2 == 0  # the pass in progress was finished
+
+
+def test_a_looping_pass_with_nothing_after_the_start_ends_the_playback_rather_than_spinning():
+    playback = Playback(lambda: [message("/a", 0.0)], PlaybackClock(), start=int(5 * S), loop=True)
+    turn = playback.turn(0.0)
+    assert turn.finished and turn.messages == [] and playback.passes == 1
+
+
+def test_a_pause_waits_at_most_max_nap_so_that_a_stop_is_seen():
+    playback = Playback(lambda: FILE, PlaybackClock(paused=True), start=0)
+    turn = playback.turn(0.0)
+    assert turn.messages == [] and turn.nap == MAX_NAP
+
+
+def test_the_subscriber_wait_ends_when_every_topic_has_one_or_at_its_timeout_naming_the_rest():
+    wait = SubscriberWait(["/a", "/b"], timeout=2.0, wall=10.0)
+    assert wait.still_waiting({"/a": 1, "/b": 0}, 10.5)
+    assert not wait.still_waiting({"/a": 0, "/b": 2}, 11.0)  # /a's subscriber, once seen, counts
+    assert wait.warning() is None
+    timed_out = SubscriberWait(["/a", "/b"], timeout=2.0, wall=10.0)
+    assert not timed_out.still_waiting({"/a": 1}, 12.0)
+    assert timed_out.warning() == "no subscriber after 2.0 s on /b"
 
 
 def write_chatter(path, count: int) -> None:

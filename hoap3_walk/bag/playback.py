@@ -4,17 +4,24 @@ File times are the recording's log times (ns); wall times are the monotonic cloc
 message of file time `t` is due at `anchor_wall + (t - anchor_file) / rate`. Pausing freezes the file
 time (`/clock` stands still); resuming anchors the file time where it stood to the wall time of the
 resume, so the pause is not made up by a burst. A step while paused lets exactly the next message out and
-moves the frozen file time to it, as `ros2 bag play`'s `play_next` does. Plain Python: the player node
-calls it with its times (tested with a fake clock).
+moves the frozen file time to it, as `ros2 bag play`'s `play_next` does.
+
+`Playback` is the player's whole schedule on top of that clock: which recorded messages go out at a wall
+time, the transient-local messages before the start offset, `/clock` at its rate, the passes of a loop, and
+how long to wait before asking again. `SubscriberWait` is the optional wait for subscribers before it.
+Plain Python: the player node calls them with its times and publishes what they return (tested with a
+fake clock).
 """
 
 from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
 
 from hoap3_walk.bag.errors import BagError
-from hoap3_walk.bag.reader import BagReader
+from hoap3_walk.bag.reader import BagMessage, BagReader
 from hoap3_walk.parameter_spec import ParameterSpec
 
 
@@ -92,6 +99,131 @@ class PlaybackClock:
             return False
         self.steps += 1
         return True
+
+
+MAX_NAP = 0.1  # s: the longest wait between turns (a pause, a stop or a parameter change is seen by then)
+TURN_MESSAGES = 100  # most messages one turn lets out: a burst (a high rate) still returns to the caller
+
+
+@dataclass
+class PlaybackTurn:
+    """What the player does at one wall time: publish, then wait `nap` s (or until a pause, resume or step).
+
+    `clock` (file time, ns) goes out on /clock first, then `messages` ((topic, CDR bytes), in order).
+    """
+
+    messages: list[tuple[str, bytes]] = field(default_factory=list)
+    clock: int | None = None
+    nap: float = 0.0
+    finished: bool = False
+    file_time: int | None = None  # log time (ns) of the last recorded message let out (the progress bar's)
+
+
+class Playback:
+    """Which recorded messages are due when: the passes over the file, from `start` (file time, ns).
+
+    Each pass reads `open_messages()` afresh (log-time order). Messages before `start` are skipped, except
+    the last one of each `latched` (transient-local) topic, published when the pass starts so that late
+    subscribers get it. The pass starts `clock` at the wall time of its first message. With `clock_period`
+    (s) the file time goes out on /clock at that period, also while paused. `loop` (settable while playing)
+    starts another pass at the end of one; a pass that has nothing from `start` on ends the playback.
+    """
+
+    def __init__(
+        self,
+        open_messages: Callable[[], Iterable[BagMessage]],
+        clock: PlaybackClock,
+        start: int,
+        latched: Collection[str] = (),
+        clock_period: float | None = None,
+        loop: bool = False,
+    ) -> None:
+        self.open_messages = open_messages
+        self.clock = clock
+        self.start = start
+        self.latched = set(latched)
+        self.clock_period = clock_period
+        self.loop = loop
+        self.published = 0  # recorded messages let out (the latched ones repeated at a start not counted)
+        self.passes = 0
+        self.finished = False
+        self._messages: Iterator[BagMessage] | None = None
+        self._next: BagMessage | None = None
+        self._started = False  # the pass in progress has let its first message out
+        self._next_clock = 0.0  # wall time (s) /clock is due next
+
+    def turn(self, wall: float) -> PlaybackTurn:
+        """What to publish at wall time `wall` (s, monotonic) and how long to wait before the next turn."""
+        out = PlaybackTurn(finished=self.finished)
+        nap = MAX_NAP
+        while not self.finished and len(out.messages) < TURN_MESSAGES:
+            message = self._peek(wall, out)
+            if message is None:
+                continue  # a pass ended: the next starts, or the playback is finished
+            wait = self.clock.wait(message.log_time, wall)
+            if wait != 0.0:
+                nap = MAX_NAP if wait is None else wait  # None: paused, until a step or the resume
+                break
+            self.clock.published(message.log_time, wall)
+            out.messages.append((message.topic, message.data))
+            out.file_time = message.log_time
+            self.published += 1
+            self._next = None
+        else:
+            nap = 0.0  # finished, or a full turn: more may be due at once
+        out.finished = self.finished
+        if self.clock_period is not None and not self.finished:
+            if wall >= self._next_clock and (file_now := self.clock.file_now(wall)) is not None:
+                out.clock = file_now
+                self._next_clock = wall + self.clock_period
+            nap = min(nap, max(0.0, self._next_clock - wall))
+        out.nap = min(nap, MAX_NAP)
+        return out
+
+    def _peek(self, wall: float, out: PlaybackTurn) -> BagMessage | None:
+        """The next message of the pass in progress (a new pass at the end of one); None when one ended."""
+        if self._next is not None:
+            return self._next
+        if self._messages is None:
+            self._messages = iter(self.open_messages())
+            self._started = False
+            self.passes += 1
+        pending: dict[str, bytes] = {}
+        for message in self._messages:
+            if message.log_time < self.start:
+                if message.topic in self.latched:
+                    pending[message.topic] = message.data
+                continue
+            if not self._started:
+                self._started = True
+                self.clock.start(self.start, wall)
+                out.messages.extend(pending.items())
+            self._next = message
+            return message
+        # the pass is over: another only if looping and this one had something to play
+        self.finished = not (self.loop and self._started)
+        self._messages = None
+        return None
+
+
+class SubscriberWait:
+    """Waiting, at most `timeout` s from wall time `wall`, until every one of `topics` has a subscriber."""
+
+    def __init__(self, topics: Iterable[str], timeout: float, wall: float) -> None:
+        self.timeout = timeout
+        self.deadline = wall + timeout
+        self.waiting = set(topics)
+
+    def still_waiting(self, subscribers: Mapping[str, int], wall: float) -> bool:
+        """Given each waited topic's subscriber count now: whether to wait on (False: done or timed out)."""
+        self.waiting = {topic for topic in self.waiting if subscribers.get(topic, 0) == 0}
+        return bool(self.waiting) and wall < self.deadline
+
+    def warning(self) -> str | None:
+        """What is missing after the wait, or None when every topic has a subscriber."""
+        if not self.waiting:
+            return None
+        return f"no subscriber after {self.timeout} s on {', '.join(sorted(self.waiting))}"
 
 
 CLOCK_TOPIC = "/clock"

@@ -19,12 +19,13 @@ and are skipped with a warning; they stay in the file for Foxglove.
 
 Pause and step, with `ros2 bag play`'s service names (std_srvs/Trigger here): `~/pause`, `~/resume`,
 `~/toggle_paused` and `~/play_next` (one message while paused); `start_paused` starts paused. The
-pacing is `hoap3_walk.bag.playback.PlaybackClock`'s (a pause is not made up afterwards). With `progress`
+pacing is `hoap3_walk.bag.playback.Playback`'s (a pause is not made up afterwards). With `progress`
 true (`hoap3-walk play` sets it) a tqdm bar shows the file's seconds played.
 """
 
 from __future__ import annotations
 
+import functools
 import sys
 import threading
 import time
@@ -39,13 +40,21 @@ from rclpy.task import Future
 from std_srvs.srv import Trigger
 
 from hoap3_walk.bag.errors import BagError
-from hoap3_walk.bag.playback import CLOCK_TOPIC, PLAYER_PARAMETERS, PlaybackClock, topics_to_play
+from hoap3_walk.bag.playback import (
+    CLOCK_TOPIC,
+    PLAYER_PARAMETERS,
+    Playback,
+    PlaybackClock,
+    SubscriberWait,
+    topics_to_play,
+)
 from hoap3_walk.bag.reader import BagReader
 from hoap3_walk.nodes.params import declare_all
 from hoap3_walk.nodes.qos import message_class, offer_qos
 from hoap3_walk.nodes.run import START_ERRORS, run
 
 STOP_JOIN = 2.0  # s to wait for the playback thread at the stop (well inside run.STOP_DEADLINE)
+SUBSCRIBER_POLL = 0.02  # s between looks at the subscriber counts while waiting for them
 
 
 class Player(Node):
@@ -54,11 +63,10 @@ class Player(Node):
     def __init__(self, reader: BagReader | None = None, **kwargs: Any) -> None:
         super().__init__("player", **kwargs)
         values = declare_all(self, PLAYER_PARAMETERS)
-        self.rate, self.start_offset, self.loop = values["rate"], values["start_offset"], values["loop"]
+        self.rate, self.start_offset = values["rate"], values["start_offset"]
         self.clock, self.progress = values["clock"], values["progress"]
         self.wait_for_subscribers, self.wait_timeout = values["wait_for_subscribers"], values["wait_timeout"]
-        self.playback = PlaybackClock(self.rate, paused=values["start_paused"])
-        self._control = threading.Condition()
+        self._control = threading.Condition()  # the playback's: the thread's turns and the services' changes
 
         if reader is None:
             if not values["file"]:
@@ -86,14 +94,20 @@ class Player(Node):
                 self.latched.add(name)
             self._publishers_by_topic[name] = self.create_publisher(cls, name, qos)
         self._clock_publisher = None
-        self._clock_period = 1.0 / values["clock_rate"]
         if self.clock:
             from rosgraph_msgs.msg import Clock
 
             self._clock_message = Clock
             self._clock_publisher = self.create_publisher(Clock, CLOCK_TOPIC, 10)
+        self.playback = Playback(
+            functools.partial(reader.messages, topics=list(self._publishers_by_topic)),
+            PlaybackClock(self.rate, paused=values["start_paused"]),
+            start=reader.start_time + int(self.start_offset * 1e9),
+            latched=self.latched,
+            clock_period=1.0 / values["clock_rate"] if self.clock else None,
+            loop=values["loop"],
+        )
         self.finished: Future = Future()
-        self.published = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._play, name="player", daemon=True)
         for name, handler in (
@@ -105,25 +119,37 @@ class Player(Node):
             self.create_service(Trigger, name, handler)
         self.get_logger().info(
             f"playing {reader.path}: {len(self._publishers_by_topic)} topics, {reader.duration:.3f} s, "
-            f"rate {self.rate}, from {self.start_offset} s{', looping' if self.loop else ''}"
+            f"rate {self.rate}, from {self.start_offset} s{', looping' if self.playback.loop else ''}"
         )
         self._thread.start()
 
     def _on_parameters_set(self, parameters: list[Parameter]) -> None:
-        """`loop` applies at the end of the pass in progress (the playback thread reads it there)."""
+        """`loop` applies at the end of the pass in progress."""
         for parameter in parameters:
             if parameter.name == "loop":
-                self.loop = parameter.value
+                with self._control:
+                    self.playback.loop = parameter.value
+
+    @property
+    def loop(self) -> bool:
+        """Whether the playback starts another pass at the end of this one."""
+        return self.playback.loop
+
+    @property
+    def published(self) -> int:
+        """Recorded messages published so far."""
+        return self.playback.published
 
     # -- playback thread ----------------------------------------------------------------------------------
     def _wait_for_subscribers(self) -> None:
-        deadline = time.monotonic() + self.wait_timeout
-        waiting = dict(self._publishers_by_topic)
-        while waiting and time.monotonic() < deadline and not self._stop.is_set():
-            waiting = {n: p for n, p in waiting.items() if p.get_subscription_count() == 0}
-            self._stop.wait(0.02)
-        if waiting:
-            self.get_logger().warning(f"no subscriber after {self.wait_timeout} s on {', '.join(sorted(waiting))}")
+        wait = SubscriberWait(self._publishers_by_topic, self.wait_timeout, time.monotonic())
+        while not self._stop.is_set() and wait.still_waiting(self._subscriber_counts(), time.monotonic()):
+            self._stop.wait(SUBSCRIBER_POLL)
+        if (warning := wait.warning()) is not None:
+            self.get_logger().warning(warning)
+
+    def _subscriber_counts(self) -> dict[str, int]:
+        return {name: publisher.get_subscription_count() for name, publisher in self._publishers_by_topic.items()}
 
     # -- pause and step (services; the playback thread waits on `_control`) -------------------------------
     def _control_change(self, change) -> bool:
@@ -133,75 +159,44 @@ class Player(Node):
         return changed
 
     def _on_pause(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        response.success = self._control_change(self.playback.pause)
+        response.success = self._control_change(self.playback.clock.pause)
         response.message = "paused" if response.success else "already paused"
         return response
 
     def _on_resume(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        response.success = self._control_change(self.playback.resume)
+        response.success = self._control_change(self.playback.clock.resume)
         response.message = "playing" if response.success else "not paused"
         return response
 
     def _on_toggle(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        paused = self._control_change(self.playback.toggle)
+        paused = self._control_change(self.playback.clock.toggle)
         response.success, response.message = True, "paused" if paused else "playing"
         return response
 
     def _on_play_next(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        response.success = self._control_change(lambda _wall: self.playback.step())
+        response.success = self._control_change(lambda _wall: self.playback.clock.step())
         response.message = "one message" if response.success else "not paused: play_next steps a paused player"
         return response
 
-    def _sleep_until(self, file_time: int) -> bool:
-        """Wait until the message of `file_time` is due (paused: until a step or a resume); False at the stop.
-
-        /clock is published on the way if asked to (standing still while paused).
-        """
+    def _play_all(self, bar: Any = None) -> None:
+        """Publish what the playback's turns let out, waiting between them, until its end or the stop."""
         while not self._stop.is_set():
-            now = time.monotonic()
             with self._control:
-                wait = self.playback.wait(file_time, now)
-                file_now = self.playback.file_now(now)
-                if wait == 0.0:
-                    self.playback.published(file_time, now)
-                    return True
-            if self._clock_publisher is not None and now >= self._next_clock and file_now is not None:
+                turn = self.playback.turn(time.monotonic())
+            if turn.clock is not None and self._clock_publisher is not None:
                 message = self._clock_message()
-                message.clock.sec, message.clock.nanosec = divmod(file_now, 1_000_000_000)
+                message.clock.sec, message.clock.nanosec = divmod(turn.clock, 1_000_000_000)
                 self._clock_publisher.publish(message)
-                self._next_clock = now + self._clock_period
-            nap = 0.1 if wait is None else wait
-            if self._clock_publisher is not None:
-                nap = min(nap, max(0.0, self._next_clock - now))
-            with self._control:
-                self._control.wait(timeout=max(0.0, min(nap, 0.1)))
-        return False
-
-    def _play_once(self, bar=None) -> None:
-        start = self.reader.start_time + int(self.start_offset * 1e9)
-        pending_latched: dict[str, bytes] = {}
-        started = False
-        self._next_clock = 0.0
-        for message in self.reader.messages(topics=list(self._publishers_by_topic)):
-            if self._stop.is_set():
-                return
-            if message.log_time < start:
-                if message.topic in self.latched:
-                    pending_latched[message.topic] = message.data
-                continue
-            if not started:
-                started = True
-                with self._control:
-                    self.playback.start(start, time.monotonic())
-                for topic, data in pending_latched.items():
-                    self._publishers_by_topic[topic].publish(data)
-            if not self._sleep_until(message.log_time):
-                return
-            self._publishers_by_topic[message.topic].publish(message.data)
-            self.published += 1
-            if bar is not None:
-                bar.n = round((message.log_time - self.reader.start_time) / 1e9, 1)
+            for topic, data in turn.messages:
+                self._publishers_by_topic[topic].publish(data)
+            if bar is not None and turn.file_time is not None:
+                bar.n = round((turn.file_time - self.reader.start_time) / 1e9, 1)
                 bar.refresh()
+            if turn.finished:
+                return
+            if turn.nap > 0.0:
+                with self._control:  # a pause, resume or step notifies it
+                    self._control.wait(timeout=turn.nap)
 
     def _play(self) -> None:
         try:
@@ -218,9 +213,7 @@ class Player(Node):
                     bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]",
                 )
             try:
-                self._play_once(bar)
-                while self.loop and not self._stop.is_set():
-                    self._play_once(bar)
+                self._play_all(bar)
             finally:
                 if bar is not None:
                     bar.close()
