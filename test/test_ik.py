@@ -195,6 +195,23 @@ def test_fk_ik_fk_round_trip(sample):
         check_solution(side, target, batch.result(0))
 
 
+@pytest.mark.parametrize("side", ["l", "r"])
+def test_the_ankle_roll_at_its_limit_with_the_hip_near_the_roll_axis_solves(side):
+    """Near the roll axis the roll is ill-conditioned: FK at the roll limit came back 3e-9 rad beyond it (found by
+    hypothesis), and on the axis the free roll of 0 needed the hip roll beyond its limit; both must solve."""
+    ik = leg_ik(side)
+    rng = np.random.default_rng(11)
+    knees = np.concatenate([1.04719755 + rng.uniform(-1e-8, 1e-8, 200), rng.uniform(0.9, 1.2, 200)])
+    q_true = np.array([[0.0, 0.0, 1.0, k, ik.upper[4], roll] for k in knees for roll in (ik.lower[5], ik.upper[5])])
+    targets = ik.fk_batch(q_true)
+    for target in targets:
+        check_solution(side, target, solve_leg(side, target))
+    batch = ik.solve_batch(targets)
+    assert batch.ok.all()
+    for i in range(len(targets)):
+        check_solution(side, targets[i], batch.result(i))
+
+
 def test_many_random_configurations_round_trip_in_batch():
     rng = np.random.default_rng(3)
     for side in "lr":

@@ -21,8 +21,12 @@ Ill-conditioned spots, handled so that a reachable target always solves, with no
   the target, so the solver picks, among those, the one that keeps hip and ankle pitch inside their
   limits (this is what makes a straight leg at a pitch limit solve exactly), and a leg straight to
   within REACH_TOL gets knee = 0 exactly rather than rounding noise of 1e-8 rad;
-- the hip centre on the ankle roll axis (|v_y, v_z| < `SINGULAR_TOL`): the ankle roll is then free
-  and is set to 0, the hip takes the rest of the rotation;
+- the hip centre near the ankle roll axis: every ankle roll that moves the hip by less than
+  `REACH_TOL` reaches the target (all of them on the axis, |v_y, v_z| < `SINGULAR_TOL`, where the
+  roll is taken as 0 and the hip takes the rest of the rotation). When the four branches break a limit,
+  the roll limits among those rolls are tried too: a target made by FK with the roll at its limit and
+  the hip 1e-10 m off the axis came back 3e-9 rad beyond the limit (hypothesis found it), or on the
+  axis with the hip roll beyond its own;
 - the hip roll at ±π/2 (hip yaw and pitch axes aligned) lies outside the roll limits, so it is a limit
   failure; the yaw is taken as 0 there so that the failure's angles still reach the target.
 """
@@ -32,6 +36,7 @@ from __future__ import annotations
 import enum
 import functools
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar, Literal
@@ -45,6 +50,7 @@ REACH_TOL = 1e-12  # m: a hip-ankle distance this far outside the reach still so
 LIMIT_TOL = 1e-11  # rad: a joint this far outside its limit is clamped onto it (rounding), beyond is a failure
 TIE_TOL = 1e-12  # rad: joints whose excesses differ by less are equally the worst (the first one is named)
 SINGULAR_TOL = 1e-12  # m: the hip this close to the ankle roll axis leaves the ankle roll free
+BRANCHES = ((1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0))  # (ankle roll, hip split) branches, in order
 ROTATION_TOL = 1e-9  # a target rotation farther than this from orthonormal (max |RᵀR − I|) is refused
 _TWO_PI = 2.0 * math.pi
 
@@ -319,14 +325,40 @@ class LegIk:
         k_hi = min(self._knee_of(d - REACH_TOL), self.upper[3])
         rot = (r00, r01, r02, r10, r11, r12, r20, r21, r22)
         best, best_excess = None, math.inf
-        for ankle_branch, hip_branch in ((1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)):
-            q, excess = self._branch(rot, vx, vy, vz, knee, k_lo, k_hi, ankle_branch, hip_branch)
+        for ankle_branch, hip_branch in BRANCHES:
+            ankle_roll = self._ankle_roll(vy, vz, ankle_branch)
+            q, excess = self._branch(rot, vx, vy, vz, knee, k_lo, k_hi, ankle_roll, hip_branch)
+            if excess == 0.0:
+                return LegSolution(self.side, self.joint_names, tuple(q))
+            if excess < best_excess:
+                best, best_excess = q, excess
+        for ankle_roll, hip_branch in self._rolls_at_limits(vy, vz):  # near the roll axis (module doc)
+            q, excess = self._branch(rot, vx, vy, vz, knee, k_lo, k_hi, ankle_roll, hip_branch)
             if excess == 0.0:
                 return LegSolution(self.side, self.joint_names, tuple(q))
             if excess < best_excess:
                 best, best_excess = q, excess
         assert best is not None, "a branch's excess is finite (finite target, finite limits): the first one set best"
         return self.limit_failure(best)
+
+    @staticmethod
+    def _ankle_roll(vy: float, vz: float, ankle_branch: float) -> float:
+        """The ankle roll (rad) of a branch (+1, -1: pi apart); 0 or pi on the roll axis, where it is free."""
+        if math.hypot(vy, vz) < SINGULAR_TOL:
+            return 0.0 if ankle_branch > 0 else math.pi
+        return math.atan2(ankle_branch * vy, ankle_branch * vz)
+
+    def _rolls_at_limits(self, vy: float, vz: float) -> Iterator[tuple[float, float]]:
+        """(ankle roll (rad), hip branch) pairs at the roll limits that reach the target too.
+
+        Those that move the hip less than REACH_TOL from either branch's computed roll (module doc).
+        """
+        arm = math.hypot(vy, vz)
+        for limit in (self.lower[5], self.upper[5]):
+            # either branch's roll (pi apart: the same line through the hip)
+            if arm < SINGULAR_TOL or abs(math.remainder(limit - math.atan2(vy, vz), math.pi)) * arm <= REACH_TOL:
+                yield limit, 1.0
+                yield limit, -1.0
 
     def _branch(
         self,
@@ -337,15 +369,11 @@ class LegIk:
         knee: float,
         k_lo: float,
         k_hi: float,
-        ankle_branch: float,
+        ankle_roll: float,
         hip_branch: float,
     ) -> tuple[list[float], float]:
         """One branch: the six angles (clamped onto limits within LIMIT_TOL) and the worst excess (rad)."""
         r00, r01, r02, r10, r11, r12, _, r21, r22 = rot
-        if math.hypot(vy, vz) < SINGULAR_TOL:
-            ankle_roll = 0.0 if ankle_branch > 0 else math.pi
-        else:
-            ankle_roll = math.atan2(ankle_branch * vy, ankle_branch * vz)
         ca, sa = math.cos(ankle_roll), math.sin(ankle_roll)
         wz = vy * sa + vz * ca  # v in the ankle-pitch frame: (vx, 0, wz)
         beta = math.atan2(vx, wz)
@@ -438,66 +466,36 @@ class LegIk:
         den = a * a + b * b + 2.0 * a * b * ck
         g = np.where(den > 1e-300, b * (b + a * ck) / np.where(den > 1e-300, den, 1.0), 0.5)
         singular = np.hypot(vy, vz) < SINGULAR_TOL
-        best_q = np.full((n, 6), np.nan)
-        best_excess = np.full(n, np.inf)
-        best_joint = np.full(n, -1)
-        lower, upper = self._lower_arr, self._upper_arr
-        for ankle_branch, hip_branch in ((1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)):
+        best = _BatchBest(n)
+        for ankle_branch, hip_branch in BRANCHES:
             ankle_roll = np.where(
                 singular, 0.0 if ankle_branch > 0 else math.pi, np.arctan2(ankle_branch * vy, ankle_branch * vz)
             )
-            ca, sa = np.cos(ankle_roll), np.sin(ankle_roll)
-            wz = vy * sa + vz * ca
-            beta = np.arctan2(vx, wz)
-            ankle_pitch = np.remainder(alpha0 - beta - knee0 + math.pi, _TWO_PI) - math.pi
-            r0, r1, r2 = rot[:, :, 0], rot[:, :, 1], rot[:, :, 2]
-            n0 = ca * r1[:, 0] - sa * r2[:, 0]
-            n1 = ca * r1[:, 1] - sa * r2[:, 1]
-            n2 = ca * r1[:, 2] - sa * r2[:, 2]
-            n2x, n2y = sa * r1[:, 0] + ca * r2[:, 0], sa * r1[:, 1] + ca * r2[:, 1]
-            phi = beta - alpha0
-            cp, sp = np.cos(phi), np.sin(phi)
-            m00, m10 = cp * r0[:, 0] - sp * n2x, cp * r0[:, 1] - sp * n2y
-            m02, m12 = sp * r0[:, 0] + cp * n2x, sp * r0[:, 1] + cp * n2y
-            cr = np.hypot(n0, n1)
-            hip_roll = np.arctan2(n2, cr * hip_branch)
-            hip_yaw = np.where(cr >= SINGULAR_TOL, np.arctan2(-n0 * hip_branch, n1 * hip_branch), 0.0)
-            cy, sy = np.cos(hip_yaw), np.sin(hip_yaw)
-            hip_pitch = np.arctan2(cy * m02 + sy * m12, cy * m00 + sy * m10)
-            lo, hi = k_lo - knee0, k_hi - knee0
-            for x0, s, x_lo, x_hi in ((hip_pitch, -g, lower[2], upper[2]), (ankle_pitch, g - 1.0, lower[4], upper[4])):
-                safe = np.where(s == 0.0, 1.0, s)
-                first, second = (x_lo - x0) / safe, (x_hi - x0) / safe
-                s_lo = np.where(
-                    s > 0.0, first, np.where(s < 0.0, second, np.where((x_lo <= x0) & (x0 <= x_hi), -np.inf, np.inf))
-                )
-                s_hi = np.where(
-                    s > 0.0, second, np.where(s < 0.0, first, np.where((x_lo <= x0) & (x0 <= x_hi), np.inf, -np.inf))
-                )
-                lo, hi = np.maximum(lo, s_lo), np.minimum(hi, s_hi)
-            empty = lo > hi
-            lo = np.where(empty, k_lo - knee0, lo)
-            hi = np.where(empty, k_hi - knee0, hi)
-            prefer = np.where(k_lo <= 0.0, -knee0, 0.0)
-            shift = np.where(lo <= hi, np.minimum(np.maximum(prefer, lo), hi), 0.0)
-            knee = knee0 + shift
-            d_alpha = np.where(shift != 0.0, self._alpha_batch(knee) - alpha0, 0.0)
-            hip_pitch = np.where(
-                shift != 0.0, np.remainder(hip_pitch - d_alpha + math.pi, _TWO_PI) - math.pi, hip_pitch
-            )
-            ankle_pitch = np.where(
-                shift != 0.0, np.remainder(ankle_pitch + d_alpha - shift + math.pi, _TWO_PI) - math.pi, ankle_pitch
-            )
-            q = np.stack([hip_yaw, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll], axis=1)
-            excess = np.maximum(lower - q, q - upper)
-            q = np.where((excess > 0.0) & (excess <= LIMIT_TOL), np.clip(q, lower, upper), q)
-            excess = np.where(excess > LIMIT_TOL, excess, 0.0)
-            worst = excess.max(axis=1)
-            better = worst < best_excess
-            best_q[better] = q[better]
-            best_excess[better] = worst[better]
-            first_worst = (excess[better] >= worst[better, None] - TIE_TOL).argmax(axis=1)  # ties: the first joint
-            best_joint[better] = np.where(worst[better] > 0.0, first_worst, -1)
+            best.keep(slice(None), *self._branch_batch(rot, v, knee0, k_lo, k_hi, alpha0, g, ankle_roll, hip_branch))
+        # near the roll axis, the roll limits that reach the target as well, where the branches break a limit
+        unsolved = (best.excess > 0.0) & ~(too_far | too_close)
+        if unsolved.any():
+            arm, roll = np.hypot(vy, vz), np.arctan2(vy, vz)
+            for limit in (self.lower[5], self.upper[5]):
+                off = np.abs(np.remainder(limit - roll + math.pi / 2, math.pi) - math.pi / 2)  # from either branch
+                rows = np.flatnonzero(unsolved & (singular | (off * arm <= REACH_TOL)))
+                for hip_branch in (1.0, -1.0) if len(rows) else ():
+                    at_limit = np.full(len(rows), limit)
+                    best.keep(
+                        rows,
+                        *self._branch_batch(
+                            rot[rows],
+                            v[rows],
+                            knee0[rows],
+                            k_lo[rows],
+                            k_hi[rows],
+                            alpha0[rows],
+                            g[rows],
+                            at_limit,
+                            hip_branch,
+                        ),
+                    )
+        best_q, best_excess, best_joint = best.q, best.excess, best.joint
         reach = too_far | too_close
         distance = np.where(too_far, d - self._dmax, np.where(too_close, d - self._dmin, 0.0))
         ok = ~reach & (best_excess == 0.0)
@@ -506,6 +504,67 @@ class LegIk:
         best_q[reach] = np.nan
         best_joint[reach] = -1
         return BatchSolution(self, best_q, ok, kind.astype(np.int8), amount, best_joint, distance)
+
+    def _branch_batch(
+        self,
+        rot: np.ndarray,
+        v: np.ndarray,
+        knee0: np.ndarray,
+        k_lo: np.ndarray,
+        k_hi: np.ndarray,
+        alpha0: np.ndarray,
+        g: np.ndarray,
+        ankle_roll: np.ndarray,
+        hip_branch: float,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """`_branch` for many targets: the angles (N, 6) rad and each joint's excess (N, 6) rad, 0 inside."""
+        vx, vy, vz = v[:, 0], v[:, 1], v[:, 2]
+        lower, upper = self._lower_arr, self._upper_arr
+        ca, sa = np.cos(ankle_roll), np.sin(ankle_roll)
+        wz = vy * sa + vz * ca
+        beta = np.arctan2(vx, wz)
+        ankle_pitch = np.remainder(alpha0 - beta - knee0 + math.pi, _TWO_PI) - math.pi
+        r0, r1, r2 = rot[:, :, 0], rot[:, :, 1], rot[:, :, 2]
+        n0 = ca * r1[:, 0] - sa * r2[:, 0]
+        n1 = ca * r1[:, 1] - sa * r2[:, 1]
+        n2 = ca * r1[:, 2] - sa * r2[:, 2]
+        n2x, n2y = sa * r1[:, 0] + ca * r2[:, 0], sa * r1[:, 1] + ca * r2[:, 1]
+        phi = beta - alpha0
+        cp, sp = np.cos(phi), np.sin(phi)
+        m00, m10 = cp * r0[:, 0] - sp * n2x, cp * r0[:, 1] - sp * n2y
+        m02, m12 = sp * r0[:, 0] + cp * n2x, sp * r0[:, 1] + cp * n2y
+        cr = np.hypot(n0, n1)
+        hip_roll = np.arctan2(n2, cr * hip_branch)
+        hip_yaw = np.where(cr >= SINGULAR_TOL, np.arctan2(-n0 * hip_branch, n1 * hip_branch), 0.0)
+        cy, sy = np.cos(hip_yaw), np.sin(hip_yaw)
+        hip_pitch = np.arctan2(cy * m02 + sy * m12, cy * m00 + sy * m10)
+        lo, hi = k_lo - knee0, k_hi - knee0
+        for x0, s, x_lo, x_hi in ((hip_pitch, -g, lower[2], upper[2]), (ankle_pitch, g - 1.0, lower[4], upper[4])):
+            safe = np.where(s == 0.0, 1.0, s)
+            first, second = (x_lo - x0) / safe, (x_hi - x0) / safe
+            s_lo = np.where(
+                s > 0.0, first, np.where(s < 0.0, second, np.where((x_lo <= x0) & (x0 <= x_hi), -np.inf, np.inf))
+            )
+            s_hi = np.where(
+                s > 0.0, second, np.where(s < 0.0, first, np.where((x_lo <= x0) & (x0 <= x_hi), np.inf, -np.inf))
+            )
+            lo, hi = np.maximum(lo, s_lo), np.minimum(hi, s_hi)
+        empty = lo > hi
+        lo = np.where(empty, k_lo - knee0, lo)
+        hi = np.where(empty, k_hi - knee0, hi)
+        prefer = np.where(k_lo <= 0.0, -knee0, 0.0)
+        shift = np.where(lo <= hi, np.minimum(np.maximum(prefer, lo), hi), 0.0)
+        knee = knee0 + shift
+        d_alpha = np.where(shift != 0.0, self._alpha_batch(knee) - alpha0, 0.0)
+        hip_pitch = np.where(shift != 0.0, np.remainder(hip_pitch - d_alpha + math.pi, _TWO_PI) - math.pi, hip_pitch)
+        ankle_pitch = np.where(
+            shift != 0.0, np.remainder(ankle_pitch + d_alpha - shift + math.pi, _TWO_PI) - math.pi, ankle_pitch
+        )
+        q = np.stack([hip_yaw, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll], axis=1)
+        excess = np.maximum(lower - q, q - upper)
+        q = np.where((excess > 0.0) & (excess <= LIMIT_TOL), np.clip(q, lower, upper), q)
+        excess = np.where(excess > LIMIT_TOL, excess, 0.0)
+        return q, excess
 
     # ---- forward kinematics ---------------------------------------------------------------------
 
@@ -549,6 +608,25 @@ def _ry(t: np.ndarray) -> np.ndarray:
 def _rz(t: np.ndarray) -> np.ndarray:
     c, s, o, z = np.cos(t), np.sin(t), np.ones_like(t), np.zeros_like(t)
     return np.stack([c, -s, z, s, c, z, z, z, o], axis=-1).reshape(*t.shape, 3, 3)
+
+
+class _BatchBest:
+    """The best branch so far of each of n targets: the first with the least worst excess (as `solve`)."""
+
+    def __init__(self, n: int) -> None:
+        self.q = np.full((n, 6), np.nan)
+        self.excess = np.full(n, np.inf)
+        self.joint = np.full(n, -1)
+
+    def keep(self, rows: slice | np.ndarray, q: np.ndarray, excess: np.ndarray) -> None:
+        """Keep, of the targets `rows`, the branch angles `q` (k, 6) whose worst excess (k, 6) is lower."""
+        worst = excess.max(axis=1)
+        better = worst < self.excess[rows]
+        index = np.arange(len(self.excess))[rows][better]
+        self.q[index] = q[better]
+        self.excess[index] = worst[better]
+        first_worst = (excess[better] >= worst[better, None] - TIE_TOL).argmax(axis=1)  # ties: the first joint
+        self.joint[index] = np.where(worst[better] > 0.0, first_worst, -1)
 
 
 @functools.cache
