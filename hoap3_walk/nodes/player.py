@@ -54,6 +54,7 @@ from hoap3_walk.nodes.qos import message_class, offer_qos
 from hoap3_walk.nodes.run import START_ERRORS, run
 
 STOP_JOIN = 2.0  # s to wait for the playback thread at the stop (well inside run.STOP_DEADLINE)
+CLOCK_DEPTH = 100  # /clock samples a reliable writer keeps for a reader that stalls (1 s at 100 Hz)
 SUBSCRIBER_POLL = 0.02  # s between looks at the subscriber counts while waiting for them
 
 
@@ -98,7 +99,7 @@ class Player(Node):
             from rosgraph_msgs.msg import Clock
 
             self._clock_message = Clock
-            self._clock_publisher = self.create_publisher(Clock, CLOCK_TOPIC, 10)
+            self._clock_publisher = self.create_publisher(Clock, CLOCK_TOPIC, CLOCK_DEPTH)
         self.playback = Playback(
             functools.partial(reader.messages, topics=list(self._publishers_by_topic)),
             PlaybackClock(self.rate, paused=values["start_paused"]),

@@ -99,7 +99,7 @@ class RobotSim(Node):
         )
         self.add_post_set_parameters_callback(self.on_parameters_set)
 
-        self.clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self.clock_pub = self.create_publisher(Clock, "/clock", SENSOR_DEPTH)  # 200 Hz: 10 was 50 ms of stall
         self.joint_pub = self.create_publisher(JointState, "joint_states", SENSOR_DEPTH)
         self.imu_pub = self.create_publisher(Imu, "imu/data_raw", SENSOR_DEPTH)
         self.pressure_pub = self.create_publisher(FootPressure, "foot_pressure", SENSOR_DEPTH)
