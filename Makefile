@@ -4,6 +4,8 @@
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV ?= .venv
 VPY := $(VENV)/bin/python
+# every Python file of the project, for ruff's lint and formatter check
+PY_SOURCES := hoap3_walk test tools launch setup.py
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
 # Each test run gets its own DDS domain and stays on this machine, so parallel runs don't hear each other.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
@@ -46,8 +48,8 @@ interfaces-toolchain:
 
 # mypy checks the core (the files listed in pyproject.toml); its cache in .mypy_cache keeps a rerun to about a second.
 test: install
-	$(VPY) -m ruff check hoap3_walk test
-	$(VPY) -m ruff format --check hoap3_walk test
+	$(VPY) -m ruff check $(PY_SOURCES)
+	$(VPY) -m ruff format --check $(PY_SOURCES)
 	$(VPY) -m mypy
 	$(VPY) -m pytest $(PYTEST_ARGS)
 
@@ -55,9 +57,9 @@ demo: install
 	$(VENV)/bin/hoap3-walk demo
 
 lint: venv
-	$(VPY) -m ruff check hoap3_walk test
+	$(VPY) -m ruff check $(PY_SOURCES)
 	$(VPY) -m mypy
-	$(VPY) -m ruff format --check hoap3_walk test
+	$(VPY) -m ruff format --check $(PY_SOURCES)
 
 bench: install
 	mkdir -p runs/bench

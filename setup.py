@@ -24,7 +24,7 @@ def runtime_requirements(path: str = "requirements.txt") -> list[str]:
     lines = Path(path).read_text().splitlines()
     if RUNTIME_END not in lines:
         raise SystemExit(f"{path}: no line {RUNTIME_END!r} ends the runtime requirements")
-    wanted = [line.split("#", 1)[0].strip() for line in lines[:lines.index(RUNTIME_END)]]
+    wanted = [line.split("#", 1)[0].strip() for line in lines[: lines.index(RUNTIME_END)]]
     return [line for line in wanted if line]
 
 

@@ -47,8 +47,10 @@ def node_actions(context, *_args, **_kwargs) -> list:
     if requested:
         refused = [n for n in requested if n in TERMINAL_NODES or not installed(n)]
         if refused:
-            raise RuntimeError(f"nodes:={','.join(requested)}: {', '.join(refused)} cannot be launched "
-                               "(not installed, or needs a terminal of its own)")
+            raise RuntimeError(
+                f"nodes:={','.join(requested)}: {', '.join(refused)} cannot be launched "
+                "(not installed, or needs a terminal of its own)"
+            )
         names = requested
     else:
         names = [n for n in GRAPH_NODES if installed(n)]
@@ -62,22 +64,28 @@ def node_actions(context, *_args, **_kwargs) -> list:
             names = [*names, name]
     for name in names:
         where = {"namespace": namespace} if namespace else {}  # no namespace: keep launch's own (ROS_NAMESPACE)
-        actions.append(Node(package=PACKAGE, executable=name, name=name, parameters=[params_file], output="screen",
-                            **where))
+        actions.append(
+            Node(package=PACKAGE, executable=name, name=name, parameters=[params_file], output="screen", **where)
+        )
     return actions
 
 
 def generate_launch_description() -> LaunchDescription:
     """The launch arguments and the nodes."""
     default_params = str(Path(get_package_share_directory(PACKAGE)) / "config" / "hoap3_walk.yaml")
-    return LaunchDescription([
-        DeclareLaunchArgument("params_file", default_value=default_params,
-                              description="ROS parameter file for every node"),
-        DeclareLaunchArgument("namespace", default_value="", description="namespace of the whole graph"),
-        DeclareLaunchArgument("nodes", default_value="",
-                              description="comma-separated nodes to start (default: the installed graph)"),
-        DeclareLaunchArgument("record", default_value="false", description="also start the recorder"),
-        DeclareLaunchArgument("foxglove", default_value="false",
-                              description="also start foxglove_bridge (ws://localhost:8765)"),
-        OpaqueFunction(function=node_actions),
-    ])
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument(
+                "params_file", default_value=default_params, description="ROS parameter file for every node"
+            ),
+            DeclareLaunchArgument("namespace", default_value="", description="namespace of the whole graph"),
+            DeclareLaunchArgument(
+                "nodes", default_value="", description="comma-separated nodes to start (default: the installed graph)"
+            ),
+            DeclareLaunchArgument("record", default_value="false", description="also start the recorder"),
+            DeclareLaunchArgument(
+                "foxglove", default_value="false", description="also start foxglove_bridge (ws://localhost:8765)"
+            ),
+            OpaqueFunction(function=node_actions),
+        ]
+    )

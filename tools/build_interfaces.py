@@ -86,11 +86,14 @@ def site_packages(prefix: Path) -> Path:
 
 def installed(package: Package, prefix: Path) -> bool:
     """True when the package's index marker, definitions and Python module are in `prefix`."""
-    return all(p.is_file() for p in (
-        prefix / "share" / "ament_index" / "resource_index" / "packages" / package.name,
-        prefix / "share" / package.name / "package.xml",
-        site_packages(prefix) / package.name / "msg" / "__init__.py",
-    ))
+    return all(
+        p.is_file()
+        for p in (
+            prefix / "share" / "ament_index" / "resource_index" / "packages" / package.name,
+            prefix / "share" / package.name / "package.xml",
+            site_packages(prefix) / package.name / "msg" / "__init__.py",
+        )
+    )
 
 
 def tool_versions() -> list[str]:
@@ -158,33 +161,45 @@ def find_tool(variable: str, names: tuple[str, ...]) -> str | None:
 
 def check_toolchain() -> tuple[str, str]:
     """The C and C++ compilers, checked by compiling a line each; the Python headers. BuildError if not."""
-    install = ("install a C and C++ compiler (Debian/Ubuntu: `apt-get install build-essential`; Fedora: "
-               "`dnf install gcc gcc-c++`), or name them in CC and CXX")
+    install = (
+        "install a C and C++ compiler (Debian/Ubuntu: `apt-get install build-essential`; Fedora: "
+        "`dnf install gcc gcc-c++`), or name them in CC and CXX"
+    )
     cc = find_tool("CC", ("cc", "gcc", "clang"))
     cxx = find_tool("CXX", ("c++", "g++", "clang++"))
     missing = []
-    for variable, language, names, tool in (("CC", "C", "cc, gcc, clang", cc),
-                                            ("CXX", "C++", "c++, g++, clang++", cxx)):
+    for variable, language, names, tool in (
+        ("CC", "C", "cc, gcc, clang", cc),
+        ("CXX", "C++", "c++, g++, clang++", cxx),
+    ):
         if tool is None:
             given = os.environ.get(variable, "").strip()
-            missing.append(f"a {language} compiler ({variable}={given!r} is not on PATH)" if given
-                           else f"a {language} compiler ({names})")
+            missing.append(
+                f"a {language} compiler ({variable}={given!r} is not on PATH)"
+                if given
+                else f"a {language} compiler ({names})"
+            )
     if missing:
         raise BuildError(f"building the message packages needs {' and '.join(missing)}: {install}")
     assert cc is not None and cxx is not None
     with tempfile.TemporaryDirectory() as scratch:
-        for compiler, name, text in ((cc, "probe.c", "#include <stdlib.h>\nint main(void) { return 0; }\n"),
-                                     (cxx, "probe.cpp", "#include <vector>\nint main() { return 0; }\n")):
+        for compiler, name, text in (
+            (cc, "probe.c", "#include <stdlib.h>\nint main(void) { return 0; }\n"),
+            (cxx, "probe.cpp", "#include <vector>\nint main() { return 0; }\n"),
+        ):
             source = Path(scratch) / name
             source.write_text(text)
-            result = subprocess.run([compiler, "-c", str(source), "-o", str(source.with_suffix(".o"))],
-                                    capture_output=True, text=True)
+            result = subprocess.run(
+                [compiler, "-c", str(source), "-o", str(source.with_suffix(".o"))], capture_output=True, text=True
+            )
             if result.returncode != 0:
                 raise BuildError(f"{compiler} cannot compile a one-line {name}: {result.stderr.strip()}\n{install}")
     header = Path(sysconfig.get_paths()["include"]) / "Python.h"
     if not header.is_file():
-        raise BuildError(f"building the message packages needs the Python headers ({header} is missing): "
-                         "install them (Debian/Ubuntu: `apt-get install python3-dev`, for this Python's version)")
+        raise BuildError(
+            f"building the message packages needs the Python headers ({header} is missing): "
+            "install them (Debian/Ubuntu: `apt-get install python3-dev`, for this Python's version)"
+        )
     return cc, cxx
 
 
@@ -192,8 +207,10 @@ def cmake_executable(prefix: Path) -> str:
     """The venv's CMake (the PyPI `cmake` wheel); BuildError when it is not installed."""
     cmake = prefix / "bin" / "cmake"
     if not cmake.is_file():
-        raise BuildError(f"{cmake} is missing: install the pinned dependencies first "
-                         "(`pip install -r requirements.txt -c constraints.txt`, as `make venv` does)")
+        raise BuildError(
+            f"{cmake} is missing: install the pinned dependencies first "
+            "(`pip install -r requirements.txt -c constraints.txt`, as `make venv` does)"
+        )
     return str(cmake)
 
 
@@ -222,8 +239,9 @@ def run_step(command: list[str], log: Path, env: dict[str, str], what: str) -> N
         raise BuildError(f"{what} failed (status {result.returncode}); the last lines of {log}:\n{tail}")
 
 
-def build(package: Package, prefix: Path, build_root: Path, jobs: int, compilers: tuple[str, str],
-          tools: Path = TOOLS) -> float:
+def build(
+    package: Package, prefix: Path, build_root: Path, jobs: int, compilers: tuple[str, str], tools: Path = TOOLS
+) -> float:
     """Configure, build and install one package into `prefix`; the wall time it took (s)."""
     import numpy  # the venv's, whose headers the Python extension is compiled against
 
@@ -234,15 +252,35 @@ def build(package: Package, prefix: Path, build_root: Path, jobs: int, compilers
     remove_previous_install(build_dir / "install_manifest.txt", prefix)
     shutil.rmtree(build_dir, ignore_errors=True)
     log.write_text(f"building {package.name} from {package.source} into {prefix}\n")
-    env = dict(os.environ, AMENT_PREFIX_PATH=str(prefix), CMAKE_PREFIX_PATH=str(prefix),
-               CC=compilers[0], CXX=compilers[1], PATH=f"{prefix / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}")
+    env = dict(
+        os.environ,
+        AMENT_PREFIX_PATH=str(prefix),
+        CMAKE_PREFIX_PATH=str(prefix),
+        CC=compilers[0],
+        CXX=compilers[1],
+        PATH=f"{prefix / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}",
+    )
     cmake = cmake_executable(prefix)
-    run_step([cmake, "-S", str(package.source), "-B", str(build_dir),
-              f"-DCMAKE_INSTALL_PREFIX={prefix}", f"-DCMAKE_PREFIX_PATH={prefix}",
-              f"-DPython3_EXECUTABLE={sys.executable}", "-DBUILD_TESTING=OFF", "-DCMAKE_BUILD_TYPE=Release",
-              f"-DCMAKE_PROJECT_INCLUDE={tools / WHEEL_FIX.name}",
-              f"-DHOAP3_PYTHON_INCLUDE_DIR={sysconfig.get_paths()['include']}",
-              f"-DHOAP3_NUMPY_INCLUDE_DIR={numpy.get_include()}"], log, env, f"{package.name}: cmake configure")
+    run_step(
+        [
+            cmake,
+            "-S",
+            str(package.source),
+            "-B",
+            str(build_dir),
+            f"-DCMAKE_INSTALL_PREFIX={prefix}",
+            f"-DCMAKE_PREFIX_PATH={prefix}",
+            f"-DPython3_EXECUTABLE={sys.executable}",
+            "-DBUILD_TESTING=OFF",
+            "-DCMAKE_BUILD_TYPE=Release",
+            f"-DCMAKE_PROJECT_INCLUDE={tools / WHEEL_FIX.name}",
+            f"-DHOAP3_PYTHON_INCLUDE_DIR={sysconfig.get_paths()['include']}",
+            f"-DHOAP3_NUMPY_INCLUDE_DIR={numpy.get_include()}",
+        ],
+        log,
+        env,
+        f"{package.name}: cmake configure",
+    )
     run_step([cmake, "--build", str(build_dir), "--parallel", str(jobs)], log, env, f"{package.name}: build")
     run_step([cmake, "--install", str(build_dir)], log, env, f"{package.name}: install")
     if not installed(package, prefix):
@@ -259,8 +297,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--status", action="store_true", help="only say what is up to date and what would be built")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel compile jobs")
     parser.add_argument("--source-root", type=Path, default=ROOT, help=argparse.SUPPRESS)  # tests: a copy
-    parser.add_argument("--check-toolchain", action="store_true",
-                        help="only check the compilers and Python headers a build needs (any Python)")
+    parser.add_argument(
+        "--check-toolchain",
+        action="store_true",
+        help="only check the compilers and Python headers a build needs (any Python)",
+    )
     args = parser.parse_args(argv)
     if args.check_toolchain:
         try:

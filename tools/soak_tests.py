@@ -27,19 +27,29 @@ def dump(pid: int, out: Path) -> None:
     spy = shutil.which("py-spy") or str(Path(sys.executable).parent / "py-spy")
     with out.open("a") as file:
         if Path(spy).exists():
-            subprocess.run([spy, "dump", "--native", "--pid", str(pid)], stdout=file, stderr=file, timeout=120,
-                           check=False)
+            subprocess.run(
+                [spy, "dump", "--native", "--pid", str(pid)], stdout=file, stderr=file, timeout=120, check=False
+            )
         if shutil.which("gdb"):
-            subprocess.run(["gdb", "-p", str(pid), "-batch", "-ex", "thread apply all bt"], stdout=file,
-                           stderr=file, timeout=300, check=False)
+            subprocess.run(
+                ["gdb", "-p", str(pid), "-batch", "-ex", "thread apply all bt"],
+                stdout=file,
+                stderr=file,
+                timeout=300,
+                check=False,
+            )
 
 
 def run_once(index: int, modules: list[str], stall: float, out: Path) -> str:
     """One pytest run of `modules`; returns "passed", "failed" or "hung"."""
     log = out.with_suffix(f".run{index}.log")
     with log.open("w") as file:
-        process = subprocess.Popen([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *modules],
-                                   stdout=file, stderr=subprocess.STDOUT, start_new_session=True)
+        process = subprocess.Popen(
+            [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *modules],
+            stdout=file,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
         size, last = 0, time.monotonic()
         while process.poll() is None:
             time.sleep(2.0)
