@@ -7,6 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Polygon, box
 
+from hoap3_walk.planning import search
 from hoap3_walk.planning.funnel import funnel, polyline
 from hoap3_walk.planning.navmesh import NavMesh
 from hoap3_walk.planning.planner import Failure, plan, plan_path
@@ -174,3 +175,21 @@ def test_random_worlds_keep_clearance_or_say_why(world):
             assert room_to(g) < r + 1e-5
         if res.reason in (Failure.START_IN_OBSTACLE,):
             assert any(Polygon(q).buffer(1e-9).contains(shapely.Point(s)) for q in polys)
+
+
+@given(st.lists(st.tuples(st.sampled_from([0.0, 0.5, 1.0, 2.5]), st.booleans()), min_size=1, max_size=200))
+def test_the_search_heap_pops_in_tuple_order_however_pushes_and_pops_interleave(ops):
+    """The array heap of the search pops (f, item) as heapq on tuples would: f first, ties by item (ids unique)."""
+    import heapq
+
+    heap, reference = search.new_heap(len(ops)), []
+    for item, (f, pop_after) in enumerate(ops, start=1):
+        signed = item if item % 2 else -item  # nodes >= 0, goal candidates < 0
+        search.heap_push(heap, f, signed)
+        heapq.heappush(reference, (f, signed))
+        if pop_after:
+            assert search.heap_pop(heap) == heapq.heappop(reference)
+    heap = search.grown_heap(heap, 2 * len(ops))  # as after the workspace grew
+    while reference:
+        assert search.heap_pop(heap) == heapq.heappop(reference)
+    assert heap[2][0] == 0

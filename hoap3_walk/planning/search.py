@@ -32,12 +32,10 @@ runs the same scalar code ~50 times faster.
 
 from __future__ import annotations
 
-import heapq
 import math
 
 import numpy as np
 from numba import njit
-from numba.typed import List
 
 #: Tolerance on cross products of unit directions (rad, ~ sin of the angle).
 ANGLE_EPS = 1e-12
@@ -230,7 +228,7 @@ def _push_node(
         f = g + _portal_h(xs, ys, a, b, re, px, py, gx, gy)
     if DEBUG:
         print("  push", n, "root", root, "t", t, "f", f)
-    heapq.heappush(heap, (f, n))
+    heap_push(heap, f, n)
 
 
 @njit(cache=True)
@@ -343,16 +341,70 @@ def _push_goal(cand_i, cand_f, counts, heap, root: int, node: int, cost: float) 
     cand_i[c, 0] = root
     cand_i[c, 1] = node
     cand_f[c] = cost
-    heapq.heappush(heap, (cost, -(c + 1)))
+    heap_push(heap, cost, -(c + 1))
+
+
+def new_heap(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """An empty heap of (f, item) for `start`/`run` (item >= 0 a node, < 0 a goal candidate), in arrays.
+
+    (keys f, items, [size]). numba's heapq on a typed list of tuples cost about 0.4 us an operation, most of
+    a maze query; these arrays take a tenth of that. Each node and candidate is pushed once, so a capacity of
+    the workspace's nodes plus candidates never overflows (`grow` makes a bigger heap with them).
+    """
+    return np.empty(capacity), np.empty(capacity, np.int64), np.zeros(1, np.int64)
+
+
+def grown_heap(heap: tuple[np.ndarray, np.ndarray, np.ndarray], capacity: int) -> tuple:
+    """The same heap in arrays of `capacity` (after `grow`: the workspace's nodes plus candidates)."""
+    keys, items, size = new_heap(capacity)
+    n = int(heap[2][0])
+    keys[:n], items[:n], size[0] = heap[0][:n], heap[1][:n], n
+    return keys, items, size
+
+
+@njit(cache=True, inline="always")
+def _before(fa: float, ia: int, fb: float, ib: int) -> bool:
+    """(fa, ia) < (fb, ib): f first, then the item, as tuples compare (heapq's order)."""
+    return fa < fb or (fa == fb and ia < ib)
 
 
 @njit(cache=True)
-def new_heap():
-    """An empty heap of (f, item) for `start`/`run` (item >= 0 a node, < 0 a goal candidate)."""
-    heap = List()
-    heap.append((0.0, 0))
-    heap.pop()
-    return heap
+def heap_push(heap, f: float, item: int) -> None:
+    """Push (f, item)."""
+    keys, items, size = heap
+    k = size[0]
+    size[0] = k + 1
+    while k > 0:
+        parent = (k - 1) >> 1
+        if not _before(f, item, keys[parent], items[parent]):
+            break
+        keys[k], items[k] = keys[parent], items[parent]
+        k = parent
+    keys[k], items[k] = f, item
+
+
+@njit(cache=True)
+def heap_pop(heap) -> tuple[float, int]:
+    """Pop the least (f, item); the heap must not be empty."""
+    keys, items, size = heap
+    top_f, top_item = keys[0], items[0]
+    n = size[0] - 1
+    size[0] = n
+    if n > 0:
+        f, item = keys[n], items[n]
+        k = 0
+        while True:
+            child = 2 * k + 1
+            if child >= n:
+                break
+            if child + 1 < n and _before(keys[child + 1], items[child + 1], keys[child], items[child]):
+                child += 1
+            if not _before(keys[child], items[child], f, item):
+                break
+            keys[k], items[k] = keys[child], items[child]
+            k = child
+        keys[k], items[k] = f, item
+    return top_f, top_item
 
 
 @njit(cache=True)
@@ -1185,7 +1237,7 @@ def run(
     empty; GROW: an array is nearly full (enlarge the workspace and call again); CAPPED: `max_expansions`.
     """
     cap_nodes, cap_roots, cap_cands, cap_exp = node_i.shape[0], root_i.shape[0], cand_i.shape[0], expanded.shape[0]
-    while len(heap) > 0:
+    while heap[2][0] > 0:
         if (
             counts[C_NODES] + 16 > cap_nodes
             or counts[C_ROOTS] + 8 > cap_roots
@@ -1195,7 +1247,7 @@ def run(
             return GROW
         if counts[C_EXPANDED] >= max_expansions:
             return CAPPED
-        f, item = heapq.heappop(heap)
+        f, item = heap_pop(heap)
         if item < 0:
             counts[C_READY] = -item - 1
             return CANDIDATE
@@ -1498,34 +1550,35 @@ def polyline_clearance(
 ) -> tuple[float, int, int]:
     """Distance (m) from polyline pts (K x 2) to the boundary edges bd (B x 4) within `reach`, else `reach`.
 
-    Every segment is sampled every half grid cell and the edges listed in the cells within `reach` of a sample
-    are measured exactly (segment-segment distance). `seen` (B int64, all -1 on entry) is scratch. Also returns
-    the polyline segment and the edge where the distance is least (-1, -1 if nothing is within reach).
+    An edge is listed in every grid cell its bounding box covers, so one within `reach` of a segment is listed in
+    a cell within `reach` of it: each segment looks at the cells of its bounding box grown by `reach` whose
+    centre is within `reach` plus half a cell diagonal of it, and measures their edges exactly (segment-segment
+    distance), each once. `seen` (B int64, all -1 on entry) is scratch. Also returns the polyline segment and
+    the edge where the distance is least (-1, -1 if nothing is within reach).
     """
     best = reach
     best_seg, best_edge = -1, -1
-    step = 0.5 * cell
-    span = math.ceil((reach + 0.5 * step) / cell)
+    near = reach + 0.7072 * cell  # a cell whose centre is farther holds no point within reach (half diagonal)
     for s in range(pts.shape[0] - 1):
         ax, ay, bx, by = pts[s, 0], pts[s, 1], pts[s + 1, 0], pts[s + 1, 1]
-        length = math.hypot(bx - ax, by - ay)
-        count = max(1, math.ceil(length / step)) + 1
-        for q in range(count):
-            fr = q / (count - 1)
-            px, py = ax + fr * (bx - ax), ay + fr * (by - ay)
-            ci = math.floor((px - lox) / cell)
-            cj = math.floor((py - loy) / cell)
-            for i in range(max(0, ci - span), min(nx, ci + span + 1)):
-                for j in range(max(0, cj - span), min(ny, cj + span + 1)):
-                    c = i * ny + j
-                    for k in range(bd_ptr[c], bd_ptr[c + 1]):
-                        edge = bd_items[k]
-                        if seen[edge] == s:
-                            continue
-                        seen[edge] = s
-                        d = _seg_seg(ax, ay, bx, by, bd[edge, 0], bd[edge, 1], bd[edge, 2], bd[edge, 3])
-                        if d < best:
-                            best, best_seg, best_edge = d, s, edge
+        i0 = max(0, math.floor((min(ax, bx) - reach - lox) / cell))
+        i1 = min(nx - 1, math.floor((max(ax, bx) + reach - lox) / cell))
+        j0 = max(0, math.floor((min(ay, by) - reach - loy) / cell))
+        j1 = min(ny - 1, math.floor((max(ay, by) + reach - loy) / cell))
+        for i in range(i0, i1 + 1):
+            cx = lox + (i + 0.5) * cell
+            for j in range(j0, j1 + 1):
+                if _pt_seg(cx, loy + (j + 0.5) * cell, ax, ay, bx, by) > near:
+                    continue
+                c = i * ny + j
+                for k in range(bd_ptr[c], bd_ptr[c + 1]):
+                    edge = bd_items[k]
+                    if seen[edge] == s:
+                        continue
+                    seen[edge] = s
+                    d = _seg_seg(ax, ay, bx, by, bd[edge, 0], bd[edge, 1], bd[edge, 2], bd[edge, 3])
+                    if d < best:
+                        best, best_seg, best_edge = d, s, edge
     return best, best_seg, best_edge
 
 
