@@ -128,6 +128,15 @@ class Watcher:
         with self.lock:
             return self.footprint
 
+    def where_after(self, status: GoalStatus):
+        """The footprint from a /tf at or after `status`'s stamp: a /tf read as the status comes can be older
+        (under load, in a parallel trial run, it was the pose of a turn not yet finished: 7 degrees off)."""
+        at = seconds(status.header.stamp)
+        assert wait_until(lambda: self.last_tf is not None and self.last_tf >= at, 30), (
+            f"waited 30 s for a /tf at or after the status of {at:.3f} s (the last at {self.last_tf})"
+        )
+        return self.where()
+
 
 def matrix(position, rotation) -> np.ndarray:
     m = np.eye(4)
@@ -180,7 +189,7 @@ def ready(watcher: Watcher, processes, follower=True) -> None:
 def assert_reached(watcher, goal, x, y, yaw, timeout=400):
     final = watcher.wait_end(goal, timeout)
     assert STATES[final.state] == "reached", (final.reason, [(STATES[s.state], s.reason) for s in watcher.of(goal)])
-    fx, fy, fyaw = watcher.where()
+    fx, fy, fyaw = watcher.where_after(final)
     error = math.hypot(fx - x, fy - y)
     heading = abs(math.remainder(fyaw - yaw, math.tau))
     assert error <= POSITION_TOLERANCE, (error, (fx, fy))
@@ -323,7 +332,9 @@ class TestOnAnEmptyFloor:
         assert "planning:" in goto.stdout
         assert "walking: 100%|" in goto.stderr and " m [" in goto.stderr  # tqdm's bar of metres walked
         assert "reached: at the goal: " in goto.stdout  # written above the bar
-        fx, fy, fyaw = watcher.where()
+        with watcher.lock:
+            reached = [s for s in watcher.statuses if STATES[s.state] == "reached"][-1]
+        fx, fy, fyaw = watcher.where_after(reached)
         assert math.hypot(fx - x, fy - y) <= POSITION_TOLERANCE
         assert abs(math.remainder(fyaw - yaw, math.tau)) <= HEADING_TOLERANCE
         refused = subprocess.run(
