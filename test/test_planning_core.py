@@ -182,14 +182,16 @@ def test_the_search_heap_pops_in_tuple_order_however_pushes_and_pops_interleave(
     """The array heap of the search pops (f, item) as heapq on tuples would: f first, ties by item (ids unique)."""
     import heapq
 
-    heap, reference = search.new_heap(len(ops)), []
+    workspace = search.empty_workspace(nodes=len(ops), roots=1, cands=1)
+    heap, reference = search.heap_of(workspace), []
     for item, (f, pop_after) in enumerate(ops, start=1):
         signed = item if item % 2 else -item  # nodes >= 0, goal candidates < 0
         search.heap_push(heap, f, signed)
         heapq.heappush(reference, (f, signed))
         if pop_after:
             assert search.heap_pop(heap) == heapq.heappop(reference)
-    heap = search.grown_heap(heap, 2 * len(ops))  # as after the workspace grew
+    search.grow(workspace)  # as when the search asks for more room
+    heap = search.heap_of(workspace)
     while reference:
         assert search.heap_pop(heap) == heapq.heappop(reference)
     assert heap[2][0] == 0

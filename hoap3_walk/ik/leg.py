@@ -479,7 +479,9 @@ class LegIk:
             for limit in (self.lower[5], self.upper[5]):
                 off = np.abs(np.remainder(limit - roll + math.pi / 2, math.pi) - math.pi / 2)  # from either branch
                 rows = np.flatnonzero(unsolved & (singular | (off * arm <= REACH_TOL)))
-                for hip_branch in (1.0, -1.0) if len(rows) else ():
+                if len(rows) == 0:
+                    continue
+                for hip_branch in (1.0, -1.0):
                     at_limit = np.full(len(rows), limit)
                     best.keep(
                         rows,

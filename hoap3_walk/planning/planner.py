@@ -203,7 +203,7 @@ def _search(
             mesh=mesh,
         )
     ws = search.empty_workspace()
-    heap = search.new_heap(len(ws["NI"]) + len(ws["CI"]))
+    heap = search.heap_of(ws)
     head = np.full(2 * len(xs), -1, dtype=np.int64)
     search.start(
         xs,
@@ -268,7 +268,7 @@ def _search(
         )
         if status == search.GROW:
             search.grow(ws)
-            heap = search.grown_heap(heap, len(ws["NI"]) + len(ws["CI"]))
+            heap = search.heap_of(ws)
             continue
         if status != search.CANDIDATE:
             break

@@ -344,22 +344,14 @@ def _push_goal(cand_i, cand_f, counts, heap, root: int, node: int, cost: float) 
     heap_push(heap, cost, -(c + 1))
 
 
-def new_heap(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """An empty heap of (f, item) for `start`/`run` (item >= 0 a node, < 0 a goal candidate), in arrays.
+def heap_of(ws: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The workspace's heap of (f, item) for `start`/`run` (item >= 0 a node, < 0 a goal candidate).
 
-    (keys f, items, [size]). numba's heapq on a typed list of tuples cost about 0.4 us an operation, most of
-    a maze query; these arrays take a tenth of that. Each node and candidate is pushed once, so a capacity of
-    the workspace's nodes plus candidates never overflows (`grow` makes a bigger heap with them).
+    (keys f, items, [size]) in arrays: numba's heapq on a typed list of tuples cost about 0.4 us an operation,
+    most of a maze query; these take a tenth of that. Each node and candidate is pushed once, so a capacity of
+    the workspace's nodes plus candidates never overflows, and `grow` doubles it with them.
     """
-    return np.empty(capacity), np.empty(capacity, np.int64), np.zeros(1, np.int64)
-
-
-def grown_heap(heap: tuple[np.ndarray, np.ndarray, np.ndarray], capacity: int) -> tuple:
-    """The same heap in arrays of `capacity` (after `grow`: the workspace's nodes plus candidates)."""
-    keys, items, size = new_heap(capacity)
-    n = int(heap[2][0])
-    keys[:n], items[:n], size[0] = heap[0][:n], heap[1][:n], n
-    return keys, items, size
+    return ws["HK"], ws["HI"], ws["HN"]
 
 
 @njit(cache=True, inline="always")
@@ -1755,12 +1747,15 @@ def empty_workspace(nodes: int = 4096, roots: int = 1024, cands: int = 256) -> d
         "CF": np.empty(cands),
         "EXP": np.empty(nodes, np.int64),
         "CNT": np.zeros(5, np.int64),
+        "HK": np.empty(nodes + cands),  # the heap (`heap_of`): keys, items, size
+        "HI": np.empty(nodes + cands, np.int64),
+        "HN": np.zeros(1, np.int64),
     }
 
 
 def grow(ws: dict[str, np.ndarray]) -> None:
     """Double every array of the workspace, keeping its contents."""
-    for key in ("NI", "NF", "RI", "RF", "CI", "CF", "EXP"):
+    for key in ("NI", "NF", "RI", "RF", "CI", "CF", "EXP", "HK", "HI"):
         a = ws[key]
         bigger = np.empty((2 * a.shape[0], *a.shape[1:]), a.dtype)
         bigger[: a.shape[0]] = a
