@@ -9,7 +9,9 @@ nodes are Polyanya's (Cui et al., IJCAI 2017) with corner circles for corner poi
 corner circle the path wraps, at its exact path length g) and the fan of tangent rays from it that crossed a
 portal. So each node's cost is the exact length of the funnel-with-circles path through its channel, the
 heuristic is admissible, and the first goal candidate off the heap is the shortest path of the model; the
-corner circles it wraps go to `funnel.polyline`, which draws the arcs as circumscribed polygons.
+corner circles it wraps go to `funnel.polyline`, which draws the arcs as circumscribed polygons. Channels
+into the tree-shaped parts of the free space that the goal is not in are never opened (`deadends`): a channel
+cannot come back out of a tree, so that changes no path, and in a maze it leaves only the way to the goal.
 
 Every candidate is then checked against every obstacle edge near it (exact segment distances). One that comes
 closer than r (an obstacle beyond the channel's edges can reach into it) is not the answer: the search goes on
@@ -24,7 +26,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from hoap3_walk.planning import search
+from hoap3_walk.planning import deadends, search
 from hoap3_walk.planning.funnel import FunnelBlockedError, tighten
 from hoap3_walk.planning.funnel import tangent as funnel_tangent
 from hoap3_walk.planning.navmesh import NavMesh, WorldError, as_bounds, check_polygons, float_list
@@ -128,12 +130,20 @@ def plan_path(obstacles: object, start: object, goal: object, r: float, bounds: 
 
 
 def plan(
-    mesh: NavMesh, start: object, goal: object, r: float, max_candidates: int = 16, max_expansions: int = 2_000_000
+    mesh: NavMesh,
+    start: object,
+    goal: object,
+    r: float,
+    max_candidates: int = 16,
+    max_expansions: int = 2_000_000,
+    prune_dead_ends: bool = True,
 ) -> PlanResult:
     """Plan on a prebuilt mesh; see `plan_path`.
 
     `max_candidates` bounds how many goal candidates are checked exactly (the search goes on past one that
-    fails), `max_expansions` the search nodes expanded; both only stop pathological queries.
+    fails), `max_expansions` the search nodes expanded; both only stop pathological queries. With
+    `prune_dead_ends` the search skips the tree-shaped parts of the free space the goal is not in
+    (`deadends`); without, it opens them as well and finds the same path, slower.
     """
     if not isinstance(r, (int, float)) or not math.isfinite(r) or r <= 0:
         return _fail(Failure.INVALID_CLEARANCE, f"clearance r must be a finite number > 0 m, got {r!r}", mesh)
@@ -163,12 +173,12 @@ def plan(
                 mesh,
             )
         ends.append(t)
-    result = _search(mesh, s, g, ends[0], ends[1], float(r), max_candidates, max_expansions)
+    result = _search(mesh, s, g, ends[0], ends[1], float(r), max_candidates, max_expansions, prune_dead_ends)
     if result.ok or "different parts" in result.message:
         return result
     # The search's pruning keeps one arrival per corner circle and direction; in rare long mazes that has lost
     # the way from one end. Search again from the other end before saying there is no passage.
-    back = _search(mesh, g, s, ends[1], ends[0], float(r), max_candidates, max_expansions)
+    back = _search(mesh, g, s, ends[1], ends[0], float(r), max_candidates, max_expansions, prune_dead_ends)
     if not back.ok:
         return result
     back.path = back.path[::-1].copy()
@@ -187,6 +197,7 @@ def _search(
     r: float,
     max_candidates: int,
     max_expansions: int,
+    prune_dead_ends: bool,
 ) -> PlanResult:
     re = r + MARGIN
     # A corner must leave room for the circle around it and for the arc points just outside that circle.
@@ -202,6 +213,10 @@ def _search(
             expanded=[ts],
             mesh=mesh,
         )
+    if prune_dead_ends:
+        dead = deadends.dead_entries(_forest(mesh, portal_need), tg)
+    else:
+        dead = np.zeros(3 * len(tri), np.bool_)
     ws = search.empty_workspace()
     heap = search.heap_of(ws)
     head = np.full(2 * len(xs), -1, dtype=np.int64)
@@ -246,6 +261,7 @@ def _search(
             free,
             wid,
             corner,
+            dead,
             s[0],
             s[1],
             g[0],
@@ -310,6 +326,18 @@ def _search(
         candidates=tried,
         mesh=mesh,
     )
+
+
+def _forest(mesh: NavMesh, portal_need: float) -> deadends.Forest:
+    """The mesh's dead ends for portals at least `portal_need` (m) long, computed once and kept on the mesh."""
+    cache = mesh.__dict__.setdefault("_forests", {})
+    trees = cache.get(portal_need)
+    if trees is None:
+        trees = deadends.forest(mesh.search_arrays, portal_need)
+        if len(cache) > 8:
+            cache.clear()
+        cache[portal_need] = trees
+    return trees
 
 
 def _may_connect(mesh: NavMesh, ts: int, tg: int, re: float, need: float, portal_need: float) -> bool:

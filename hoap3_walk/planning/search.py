@@ -1203,6 +1203,7 @@ def run(
     free,
     wid,
     corner,
+    dead,
     sx: float,
     sy: float,
     gx: float,
@@ -1227,6 +1228,7 @@ def run(
 
     CANDIDATE: a goal candidate is the best open item (its id in counts[C_READY]); EXHAUSTED: the heap is
     empty; GROW: an array is nearly full (enlarge the workspace and call again); CAPPED: `max_expansions`.
+    `dead[3 t + e]`: entering triangle t by its edge e cannot lead to the goal (`deadends.dead_entries`).
     """
     cap_nodes, cap_roots, cap_cands, cap_exp = node_i.shape[0], root_i.shape[0], cand_i.shape[0], expanded.shape[0]
     while heap[2][0] > 0:
@@ -1250,6 +1252,8 @@ def run(
                 print("skip dead", n, "root", ri, "f", f)
             continue
         t, e = node_i[n, N_T], node_i[n, N_E]
+        if dead[3 * t + e]:
+            continue
         lk, lv, rk, rv = node_i[n, N_LK], node_i[n, N_LV], node_i[n, N_RK], node_i[n, N_RV]
         ldx, ldy, rdx, rdy = node_f[n, N_LDX], node_f[n, N_LDY], node_f[n, N_RDX], node_f[n, N_RDY]
         expanded[counts[C_EXPANDED]] = t
@@ -1346,6 +1350,9 @@ def run(
                         False,
                     ),
                 )
+        # A channel into a dead end is not worth a node, nor the corners that a wrap there would make roots of.
+        pass1 = pass1 and not dead[3 * n1 + twin[t, k1]]
+        pass2 = pass2 and not dead[3 * n2 + twin[t, k2]]
         if pass1 and okr:
             if rk == 0 or _cross(rdx, rdy, wrx, wry) > 0.0:
                 r1k, r1v, r1x, r1y = 1, w, wrx, wry
@@ -1568,7 +1575,14 @@ def polyline_clearance(
                     if seen[edge] == s:
                         continue
                     seen[edge] = s
-                    d = _seg_seg(ax, ay, bx, by, bd[edge, 0], bd[edge, 1], bd[edge, 2], bd[edge, 3])
+                    ex0, ey0, ex1, ey1 = bd[edge, 0], bd[edge, 1], bd[edge, 2], bd[edge, 3]
+                    # The gap between the two bounding boxes bounds the distance from below: most edges in the
+                    # cells are farther than the nearest one found, and this skips their exact distance.
+                    gap_x = max(0.0, max(min(ex0, ex1) - max(ax, bx), min(ax, bx) - max(ex0, ex1)))
+                    gap_y = max(0.0, max(min(ey0, ey1) - max(ay, by), min(ay, by) - max(ey0, ey1)))
+                    if gap_x * gap_x + gap_y * gap_y >= best * best:
+                        continue
+                    d = _seg_seg(ax, ay, bx, by, ex0, ey0, ex1, ey1)
                     if d < best:
                         best, best_seg, best_edge = d, s, edge
     return best, best_seg, best_edge
