@@ -43,7 +43,8 @@ class Forest(NamedTuple):
 
 
 @njit(cache=True)
-def _is_portal(tri, nbr, free, xs, ys, t: int, k: int, portal_need: float) -> bool:
+def is_portal(tri, nbr, free, xs, ys, t: int, k: int, portal_need: float) -> bool:
+    """Whether edge k of triangle t joins two free triangles and is at least `portal_need` (m) long."""
     n = nbr[t, k]
     if not free[t] or n < 0 or not free[n]:
         return False
@@ -59,7 +60,7 @@ def _peel(tri, nbr, free, xs, ys, portal_need: float):
     portal = np.zeros((t_count, 3), np.bool_)
     for t in range(t_count):
         for k in range(3):
-            if _is_portal(tri, nbr, free, xs, ys, t, k, portal_need):
+            if is_portal(tri, nbr, free, xs, ys, t, k, portal_need):
                 portal[t, k] = True
                 degree[t] += 1
     parent = np.full(t_count, -1, np.int64)

@@ -37,6 +37,8 @@ import math
 import numpy as np
 from numba import njit
 
+from hoap3_walk.planning.deadends import is_portal
+
 #: Tolerance on cross products of unit directions (rad, ~ sin of the angle).
 ANGLE_EPS = 1e-12
 
@@ -1716,7 +1718,7 @@ def portal_components(tri, nbr, twin, free, wid, xs, ys, need: float, portal_nee
     stack = np.empty(3 * t_count, np.int64)
     current = 0
     for seed in range(3 * t_count):
-        if label[seed] >= 0 or not _is_portal(tri, nbr, free, xs, ys, seed // 3, seed % 3, portal_need):
+        if label[seed] >= 0 or not is_portal(tri, nbr, free, xs, ys, seed // 3, seed % 3, portal_need):
             continue
         label[seed] = current
         label[3 * nbr[seed // 3, seed % 3] + twin[seed // 3, seed % 3]] = current
@@ -1728,7 +1730,7 @@ def portal_components(tri, nbr, twin, free, wid, xs, ys, need: float, portal_nee
             for side in range(2):
                 t, e = (c // 3, c % 3) if side == 0 else (nbr[c // 3, c % 3], twin[c // 3, c % 3])
                 for k in ((e + 1) % 3, (e + 2) % 3):
-                    if label[3 * t + k] >= 0 or not _is_portal(tri, nbr, free, xs, ys, t, k, portal_need):
+                    if label[3 * t + k] >= 0 or not is_portal(tri, nbr, free, xs, ys, t, k, portal_need):
                         continue
                     corner = k if k == (e + 1) % 3 else e
                     if wid[t, corner] < need:
@@ -1739,15 +1741,6 @@ def portal_components(tri, nbr, twin, free, wid, xs, ys, need: float, portal_nee
                     top += 1
         current += 1
     return label
-
-
-@njit(cache=True)
-def _is_portal(tri, nbr, free, xs, ys, t: int, k: int, portal_need: float) -> bool:
-    n = nbr[t, k]
-    if not free[t] or n < 0 or not free[n]:
-        return False
-    a, b = tri[t, k], tri[t, (k + 1) % 3]
-    return math.hypot(xs[b] - xs[a], ys[b] - ys[a]) >= portal_need
 
 
 def empty_workspace(nodes: int = 4096, roots: int = 1024, cands: int = 256) -> dict[str, np.ndarray]:
