@@ -106,3 +106,73 @@ def test_stop_ends_the_loop_also_in_the_middle_of_a_wait_for_commands(physics):
     physics.loop.stop()
     physics.thread.join(timeout=5)
     assert not physics.thread.is_alive()
+
+
+@pytest.fixture
+def idle():
+    """A physics loop that is not running: the test calls its methods itself."""
+    sim = HoapSim()
+    yield PhysicsLoop(sim, CommandBuffer(sim.lower, sim.upper), lambda: None, lambda: 0.0)
+    sim.close()
+
+
+def test_sensor_parameters_change_the_sensors_and_other_names_are_ignored(idle):
+    before = idle.sim.config
+    idle.set_sensor_parameters({"imu.gyro_noise_std": 0.02, "realtime_factor": 3.0, "imu.accel_bias": [0.1, 0.0, 0.0]})
+    after = idle.sim.config
+    assert after.imu_noise.gyro_std == 0.02 and after.imu_noise.accel_bias == (0.1, 0.0, 0.0)
+    assert after.imu_noise.accel_std == before.imu_noise.accel_std and after.fsr_noise_std == before.fsr_noise_std
+    assert after.physics_dt == before.physics_dt  # realtime_factor is not the sensors': nothing else changed
+
+
+def test_a_new_seed_restarts_the_noise_from_it_and_other_changes_do_not(idle):
+    idle.sim.rng.random()
+    state = idle.sim.rng.bit_generator.state
+    idle.set_sensor_parameters({"fsr_noise_std": 0.2})
+    assert idle.sim.rng.bit_generator.state == state  # the noise goes on where it was
+    idle.set_sensor_parameters({"seed": 7})
+    assert idle.sim.config.seed == 7 and idle.sim.rng.random() == np.random.default_rng(7).random()
+
+
+def test_an_unchecked_bad_bias_raises_and_changes_nothing(idle):
+    before = idle.sim.config
+    with pytest.raises(ValueError, match="needs 3 values"):
+        idle.set_sensor_parameters({"imu.gyro_bias": [0.1]})
+    assert idle.sim.config == before
+
+
+def test_run_quietly_ends_quietly_on_an_exception_of_the_shutdown_and_raises_any_other(idle):
+    state = {"alive": True}
+
+    def publish_fails() -> None:
+        raise RuntimeError("publisher gone")
+
+    idle.publish_due = publish_fails
+    with pytest.raises(RuntimeError, match="publisher gone"):
+        idle.run_quietly(lambda: state["alive"])  # alive and not stopped: a real error
+
+    def shutdown_then_fail() -> None:
+        state["alive"] = False  # the context shut down between the loop's check and this publish
+        raise RuntimeError("context invalid")
+
+    idle.publish_due = shutdown_then_fail
+    state["alive"] = True
+    idle.run_quietly(lambda: state["alive"])  # returns: a normal end
+
+    def stop_then_fail() -> None:
+        idle.stopping.set()
+        raise RuntimeError("publisher destroyed")
+
+    idle.publish_due = stop_then_fail
+    state["alive"] = True
+    idle.run_quietly(lambda: state["alive"])
+
+
+def test_start_runs_the_loop_in_a_physics_thread_and_join_ends_it(idle):
+    idle.join()  # never started: nothing to wait for
+    idle.stopping.clear()
+    idle.start(alive=lambda: True)
+    assert idle.thread is not None and idle.thread.name == "physics" and idle.thread.daemon
+    assert wait_until(lambda: idle.sim.ticks >= 10, 30), "the started loop did not step the world"
+    idle.join(timeout=5)
+    assert not idle.thread.is_alive()

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
@@ -42,6 +42,22 @@ def refuse_non_finite(parameters: list[Parameter]) -> SetParametersResult:
         if any(isinstance(v, float) and not math.isfinite(v) for v in values):
             return SetParametersResult(successful=False, reason=f"{parameter.name}: {value} is not a finite number")
     return SetParametersResult(successful=True)
+
+
+def refuse_with(problem: Callable[[str, Any], str | None]) -> Callable[[list[Parameter]], SetParametersResult]:
+    """A parameter callback refusing a change for which `problem(name, value)` gives a reason (None: fine).
+
+    For what a range cannot check (a list's length): the first reason found is the refusal's reason.
+    """
+
+    def check(parameters: list[Parameter]) -> SetParametersResult:
+        for parameter in parameters:
+            reason = problem(parameter.name, parameter.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    return check
 
 
 def declare_all(node: Node, specs: Iterable[ParameterSpec]) -> dict[str, Any]:

@@ -19,14 +19,11 @@ MarkerArray: the same obstacles as outlines, for RViz and Foxglove).
 from __future__ import annotations
 
 import sys
-import threading
 from pathlib import Path
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -40,14 +37,14 @@ from hoap3_walk.interfaces import convert
 from hoap3_walk.nodes.convert import imu_msg, joint_state_msg, obstacle_markers, pose_stamped, stamp, wrench_msg
 from hoap3_walk.nodes.diagnostics import TOPIC as DIAGNOSTICS
 from hoap3_walk.nodes.diagnostics import log_lines, status_message
-from hoap3_walk.nodes.params import declare_all, refuse_non_finite
+from hoap3_walk.nodes.params import declare_all, refuse_non_finite, refuse_with
 from hoap3_walk.nodes.qos import LATCHED
 from hoap3_walk.nodes.run import run
-from hoap3_walk.sim.lockstep import CommandBuffer, PublishSchedule, sim_health
+from hoap3_walk.sim.lockstep import sim_health
 from hoap3_walk.sim.node_parameters import (
     ROBOT_SIM_PARAMETERS,
-    SENSOR_PARAMETERS,
-    apply_sensor_parameter,
+    command_buffer,
+    publish_schedule,
     sensor_problem,
     sim_config,
 )
@@ -59,15 +56,6 @@ from hoap3_walk_msgs.msg import FootPressure, ObstacleArray
 SENSOR_DEPTH = 100  # a reliable writer keeps this many samples for a reader that falls behind for a moment
 
 
-def refuse_bad_sensor_values(parameters: list[Parameter]) -> SetParametersResult:
-    """A parameter callback refusing what the physics thread would fail on (an IMU bias not of 3 values)."""
-    for parameter in parameters:
-        problem = sensor_problem(parameter.name, parameter.value)
-        if problem:
-            return SetParametersResult(successful=False, reason=problem)
-    return SetParametersResult(successful=True)
-
-
 class RobotSim(Node):
     """Publishes the simulated HOAP-3's sensors and ground truth, and applies its joint commands."""
 
@@ -75,7 +63,8 @@ class RobotSim(Node):
         super().__init__("robot_sim")
         values = declare_all(self, ROBOT_SIM_PARAMETERS)
         self.add_on_set_parameters_callback(refuse_non_finite)
-        self.add_on_set_parameters_callback(refuse_bad_sensor_values)
+        # refuse what the physics thread would fail on (an IMU bias not of 3 values)
+        self.add_on_set_parameters_callback(refuse_with(sensor_problem))
         self.physics_dt = values["physics_dt"]
         config = sim_config(values)  # raises on a bad bias, with the reason
         self.sim = HoapSim(config, urdf=values["urdf_file"] or None)
@@ -84,16 +73,8 @@ class RobotSim(Node):
         self.sim.reset(*self.start)
         self.urdf_text = Path(self.sim.urdf_path).read_text()
 
-        order = ("clock", "joint_states", "imu", "foot_pressure", "status", "tracking")  # within a tick
-        rates = {name: values.get(f"rates.{name}", 1.0) for name in order}  # status: once a second
-        self.schedule = PublishSchedule.from_rates(rates, self.physics_dt)
-        commands = CommandBuffer(
-            self.sim.lower,
-            self.sim.upper,
-            command_wait=values["command_wait"],
-            wait_for_commands=values["wait_for_commands"],
-            tick=self.physics_dt,
-        )
+        self.schedule = publish_schedule(values)
+        commands = command_buffer(values, self.sim.lower, self.sim.upper)
         self.loop = PhysicsLoop(
             self.sim, commands, self.publish_due, lambda: self.get_parameter("realtime_factor").value
         )
@@ -122,8 +103,7 @@ class RobotSim(Node):
             convert.obstacle_array([] if self.world is None else self.world.obstacles, "map", self.sim.time)
         )
         self.obstacle_markers_pub.publish(obstacle_markers(self.world, self.now_stamp()))
-        self.thread = threading.Thread(target=self.run, name="physics", daemon=True)
-        self.thread.start()
+        self.loop.start(alive=self.context.ok)  # the physics thread, until the node is destroyed or shut down
         self.get_logger().info(
             f"HOAP-3 standing at {self.start}, {len(self.sim.obstacles)} obstacles, "
             f"physics {self.physics_dt * 1e3:g} ms, realtime factor {values['realtime_factor']:g}"
@@ -137,11 +117,7 @@ class RobotSim(Node):
 
     def on_parameters_set(self, parameters: list[Parameter]) -> None:
         """Apply new sensor noise, biases or seed (checked before they were set)."""
-        with self.loop.lock:
-            for parameter in parameters:
-                if parameter.name in SENSOR_PARAMETERS:
-                    config = apply_sensor_parameter(self.sim.config, parameter.name, parameter.value)
-                    self.sim.reconfigure_sensors(config, reseed=parameter.name == "seed")
+        self.loop.set_sensor_parameters({p.name: p.value for p in parameters})
 
     def on_commands(self, msg: JointTrajectory) -> None:
         """Queue a batch of per-tick postures; a bad batch is refused whole, with the reason logged."""
@@ -161,15 +137,6 @@ class RobotSim(Node):
         return response
 
     # --- the physics thread ---------------------------------------------------------------------------
-
-    def run(self) -> None:
-        """The physics thread: `sim.physics_loop` until the node is destroyed or the context shut down."""
-        try:
-            self.loop.run(rclpy.ok)
-        except Exception:
-            if self.context.ok() and not self.loop.stopping.is_set():
-                raise
-            # Ctrl-C shut the context down between a check and a publish: a normal end
 
     def publish_due(self) -> None:
         """Publish every stream whose period divides the current tick."""
@@ -209,9 +176,7 @@ class RobotSim(Node):
 
     def destroy_node(self) -> None:
         """Stop the physics thread before the publishers go away."""
-        self.loop.stop()
-        if self.thread.is_alive():
-            self.thread.join(timeout=2.0)
+        self.loop.join(timeout=2.0)
         self.sim.close()
         super().destroy_node()
 

@@ -5,10 +5,16 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Any
 
+import numpy as np
+
 from hoap3_walk.parameter_spec import ParameterSpec
+from hoap3_walk.sim.lockstep import CommandBuffer, PublishSchedule
 from hoap3_walk.sim.robot import SimConfig
 
 RATE_DEFAULTS = {"joint_states": 100.0, "imu": 100.0, "foot_pressure": 100.0, "tracking": 100.0, "clock": 200.0}
+# the streams robot_sim publishes, in the order they go out within a physics tick
+PUBLISH_ORDER = ("clock", "joint_states", "imu", "foot_pressure", "status", "tracking")
+STATUS_RATE = 1.0  # Hz (simulated): robot_sim/status once a simulated second; not a parameter
 BIAS_PARAMETERS = ("imu.accel_bias", "imu.gyro_bias")
 # writable: each takes effect at the next sensor sample (`apply_sensor_parameter`)
 SENSOR_PARAMETERS = ("imu.accel_noise_std", "imu.gyro_noise_std", *BIAS_PARAMETERS, "fsr_noise_std", "seed")
@@ -84,3 +90,20 @@ def apply_sensor_parameter(config: SimConfig, name: str, value: Any) -> SimConfi
     if name == "seed":
         return replace(config, seed=int(value))
     raise ValueError(f"{name} is not a sensor parameter of robot_sim")
+
+
+def publish_schedule(values: dict[str, Any]) -> PublishSchedule:
+    """Which stream robot_sim publishes at which physics tick, from its `rates.*` and `physics_dt` values."""
+    rates = {name: STATUS_RATE if name == "status" else values[f"rates.{name}"] for name in PUBLISH_ORDER}
+    return PublishSchedule.from_rates(rates, values["physics_dt"])
+
+
+def command_buffer(values: dict[str, Any], lower: np.ndarray, upper: np.ndarray) -> CommandBuffer:
+    """robot_sim's joint-command buffer for the joint limits `lower`, `upper` (rad) and its lockstep parameters."""
+    return CommandBuffer(
+        lower,
+        upper,
+        command_wait=values["command_wait"],
+        wait_for_commands=values["wait_for_commands"],
+        tick=values["physics_dt"],
+    )

@@ -7,9 +7,10 @@ batch it asks the buffer whether to wait for commands (the lockstep, `CommandBuf
 until they come, the wait ends or the loop is stopped; after it, it sleeps as `WallPacer` says for the
 realtime factor, in naps of at most `pace_check` so that a new factor or a stop is heeded at once.
 
-Commands (`add_commands`), resets (`reset`) and settings changes (under `lock`) come from other threads;
-the world is touched only under `lock`, so each happens between two physics ticks. The node converts
-messages, publishes, and runs `run` in a thread of its own.
+Commands (`add_commands`), resets (`reset`) and settings changes (`set_sensor_parameters`, or anything
+else under `lock`) come from other threads; the world is touched only under `lock`, so each happens
+between two physics ticks. The node converts messages and publishes; `start` runs the loop in a thread of
+its own (`run_quietly`: an exception the shutdown caused ends it quietly) and `join` ends it.
 """
 
 from __future__ import annotations
@@ -17,10 +18,12 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from hoap3_walk.sim.lockstep import BatchResult, CommandBuffer
+from hoap3_walk.sim.node_parameters import SENSOR_PARAMETERS, apply_sensor_parameter
 from hoap3_walk.sim.pacing import WallPacer
 from hoap3_walk.sim.robot import HoapSim
 
@@ -57,6 +60,19 @@ class PhysicsLoop:
         self.stopping = threading.Event()
         self.waiting = False  # in the lockstep wait for commands (for tests and diagnostics)
         self.pacer = WallPacer()
+        self.thread: threading.Thread | None = None
+
+    def set_sensor_parameters(self, changes: dict[str, Any]) -> None:
+        """Apply new sensor noise, biases or seed (robot_sim's parameters, name -> value) between two ticks.
+
+        The values must have been checked (`sensor_problem`); names that are not sensor parameters are
+        ignored. A new seed restarts the noise from it.
+        """
+        with self.lock:
+            for name, value in changes.items():
+                if name in SENSOR_PARAMETERS:
+                    config = apply_sensor_parameter(self.sim.config, name, value)
+                    self.sim.reconfigure_sensors(config, reseed=name == "seed")
 
     def add_commands(self, postures: list[np.ndarray], start: float | None) -> BatchResult:
         """Buffer a batch of per-tick postures (rad) planned from `start` (s, simulated; None: after the buffer)."""
@@ -86,6 +102,29 @@ class PhysicsLoop:
             self.wait_for_commands()
             self.step_batch()
             self.pace()
+
+    def run_quietly(self, alive: Callable[[], bool]) -> None:
+        """`run(alive)`; an exception raised once `alive()` is false or the loop is stopped ends it quietly.
+
+        The process's shutdown (Ctrl-C) may take the middleware down between a check and a publish: a
+        normal end, not an error. An exception while alive and not stopped is raised.
+        """
+        try:
+            self.run(alive)
+        except Exception:
+            if alive() and not self.stopping.is_set():
+                raise
+
+    def start(self, alive: Callable[[], bool]) -> None:
+        """Run `run_quietly(alive)` in a daemon thread named "physics"."""
+        self.thread = threading.Thread(target=self.run_quietly, args=(alive,), name="physics", daemon=True)
+        self.thread.start()
+
+    def join(self, timeout: float = 2.0) -> None:
+        """Stop the loop and wait up to `timeout` s (wall) for its thread to end (if `start` started one)."""
+        self.stop()
+        if self.thread is not None and self.thread.is_alive():
+            self.thread.join(timeout=timeout)
 
     def wait_for_commands(self) -> None:
         """The lockstep: while a sender drives the robot and a batch is not buffered, wait for it (bounded)."""
