@@ -12,6 +12,7 @@ from hoap3_walk.model.joints import (
     NUM_JOINTS,
     angles_to_encoder,
     encoder_to_angles,
+    joint_limits,
     joint_table,
     quantize,
 )
@@ -60,6 +61,14 @@ def test_joint_limits_are_the_manuals_minus_one_degree():
     assert math.degrees(table["r_knee"].upper) == pytest.approx(129)
     assert math.degrees(table["l_ankle_roll"].lower) == pytest.approx(-24)
     assert table["r_knee"].effort == 4.5 and table["r_hip_pitch"].effort == 3.0
+
+
+def test_joint_limits_are_the_tables_in_device_order():
+    lower, upper = joint_limits(urdf_path())
+    assert lower.shape == upper.shape == (NUM_JOINTS,) and np.all(lower < upper)
+    knee = JOINT_NAMES.index("r_knee")
+    assert math.degrees(upper[knee]) == pytest.approx(129)
+    assert lower.tolist() == [j.lower for j in joint_table(urdf_path())]
 
 
 def test_link_poses_and_com_match_pybullet_over_1000_random_configurations(model, bullet):

@@ -6,7 +6,16 @@ import numpy as np
 import pytest
 
 from hoap3_walk.diagnostics import Level
-from hoap3_walk.model.joints import JOINT_NAMES, angles_to_encoder, encoder_to_angles, joint_table, stance_angles
+from hoap3_walk.model.joints import (
+    JOINT_NAMES,
+    angles_to_encoder,
+    encoder_to_angles,
+    joint_limits,
+    joint_table,
+    stance_angles,
+)
+from hoap3_walk.model.urdf import UrdfError
+from hoap3_walk.realtime import datalog
 from hoap3_walk.realtime.module import (
     LEAD_DECAY,
     MAX_START_AHEAD,
@@ -14,6 +23,7 @@ from hoap3_walk.realtime.module import (
     RealtimeConfig,
     RealtimeModule,
 )
+from hoap3_walk.realtime.node_parameters import INTERPOLATOR_PARAMETERS, realtime_module
 from hoap3_walk.realtime.posture_queue import PostureQueue
 from hoap3_walk.resources import urdf_path
 from hoap3_walk.throttle import LogThrottle
@@ -233,8 +243,6 @@ def test_health_is_stale_before_joint_states_a_warning_while_not_feeding_and_ok_
 
 
 def test_the_writable_parameters_change_the_running_module_and_the_rest_are_read_only():
-    from hoap3_walk.realtime.node_parameters import INTERPOLATOR_PARAMETERS
-
     writable = {spec.name for spec in INTERPOLATOR_PARAMETERS if not spec.read_only}
     assert writable == {"lead_batches", "max_lead_batches", "posture_wait", "default_step_size"}
     module = started(make_module())
@@ -246,3 +254,62 @@ def test_the_writable_parameters_change_the_running_module_and_the_rest_are_read
     assert len(ticks([module.feed(1.0, 0.0, True)])[0]) == 5 * BATCH
     module.set_parameters({"tick": 0.002, "use_sim_time": True})  # fixed, or not the module's: ignored
     assert module.config.tick == TICK and module.config.lead_batches == 5
+
+
+def test_a_target_that_could_not_be_read_is_counted_and_logged_at_a_bounded_rate():
+    module = make_module()
+    out = module.refuse_posture("point has 20 positions", 0.0)
+    assert out.warnings == ["joint_targets refused: point has 20 positions"] and module.refused == 1
+    assert module.refuse_posture("point has 20 positions", 0.5).warnings == []  # said within the second
+    assert module.refused == 2 and module.health(0.0).values["postures_refused"] == "2"
+    assert len(module.queue) == 0
+
+
+def test_a_clock_update_forward_feeds_and_a_standing_or_backward_clock_starts_again():
+    module = started(make_module())
+    out = module.on_clock(0.005, 1.0, 0.0, True)
+    assert out.feeding is True and module.waiting  # fed: feeding began, and it waits for the gait's postures
+    out = module.on_clock(0.0, 1.0, 0.1, True)
+    assert out.feeding is False and not module.started
+    assert out.warnings[0].startswith("the simulated clock went back by 0.000 s:")
+    started(module, at=2.0)
+    out = module.on_clock(-0.5, 1.5, 0.2, True)
+    assert not module.started and "went back by 0.500 s" in out.warnings[0]
+
+
+def test_the_data_log_record_of_a_taken_posture_carries_its_move_and_the_latest_sensors():
+    module = started(make_module())
+    module.feed(1.0, 0.0, True)
+    target = stance_angles()
+    target[ELBOW] -= 0.1
+    out = module.on_posture(target, None, 0.05, None, 1.0, 0.01, True)
+    (taken,) = out.taken
+    fsr, accel, gyro = np.arange(8.0), np.array([0.1, 0.2, 9.8]), np.array([0.01, -0.02, 0.0])
+    encoder = np.full(len(JOINT_NAMES), np.nan)  # joint_states not received yet
+    fields = datalog.parse_record(taken.record(1.25, fsr, accel, gyro, encoder))
+    assert fields["time"] == 1.25 and fields["start_time"] == taken.start == pytest.approx(1.0)  # waited for at 1 s
+    assert fields["sequence"] == 0 and fields["steps"] == 50 and fields["step_size"] == taken.take.step_size
+    assert fields["fsr"].tolist() == fsr.tolist() and fields["accel"].tolist() == accel.tolist()
+    assert fields["gyro"].tolist() == gyro.tolist() and np.all(np.isnan(fields["encoder"]))
+    assert fields["command"].tolist() == angles_to_encoder(target).tolist()
+
+
+PARAMETER_DEFAULTS = {spec.name: spec.default for spec in INTERPOLATOR_PARAMETERS}
+
+
+def test_the_module_of_the_parameters_takes_their_values_and_the_urdfs_joint_limits():
+    values = {**PARAMETER_DEFAULTS, "queue_capacity": 16, "lead_batches": 3, "posture_wait": 0.5}
+    module = realtime_module({**values, "default_step_size": 4.0, "tick": 0.002, "batch_ticks": 5})
+    config = module.config
+    assert (config.tick, config.batch_ticks, config.lead_batches, config.max_lead_batches) == (0.002, 5, 3, 8)
+    assert config.posture_wait == 0.5 and config.sync_settle == RealtimeConfig().sync_settle
+    assert module.queue.capacity == 16 and module.interpolator.default_step_size == 4.0
+    lower, upper = joint_limits(urdf_path())
+    assert module.queue.lower.tolist() == lower.tolist() and module.queue.upper.tolist() == upper.tolist()
+    assert realtime_module({**values, "urdf_file": str(urdf_path())}).queue.upper.tolist() == upper.tolist()
+
+
+def test_the_module_of_a_missing_urdf_is_refused_with_the_file_named(tmp_path):
+    missing = tmp_path / "none.urdf"
+    with pytest.raises(UrdfError, match=r"none\.urdf: no such URDF file"):
+        realtime_module({**PARAMETER_DEFAULTS, "urdf_file": str(missing)})

@@ -59,6 +59,12 @@ def joint_table(urdf_path: str | Path) -> list[Joint]:
     ]
 
 
+def joint_limits(urdf_path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """The lower and upper limits (rad) of the 21 joints in device order, from the URDF at `urdf_path`."""
+    joints = joint_table(urdf_path)
+    return np.array([j.lower for j in joints]), np.array([j.upper for j in joints])
+
+
 def angles_to_encoder(angles: np.ndarray) -> np.ndarray:
     """Joint angles (rad, device order) to encoder counts (pulses, rounded to whole pulses)."""
     return np.rint(np.asarray(angles, dtype=float) * (180.0 / math.pi) * PULSES_PER_DEGREE * ENCODER_SIGNS)

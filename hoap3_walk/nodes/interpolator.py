@@ -57,7 +57,6 @@ from std_msgs.msg import Bool, Header
 from trajectory_msgs.msg import JointTrajectory
 
 from hoap3_walk.interfaces import convert
-from hoap3_walk.model.joints import joint_table
 from hoap3_walk.nodes.convert import joint_commands_msg, stamp
 from hoap3_walk.nodes.diagnostics import TOPIC as DIAGNOSTICS
 from hoap3_walk.nodes.diagnostics import log_lines, status_message
@@ -66,11 +65,8 @@ from hoap3_walk.nodes.params import declare_all, refuse_non_finite
 from hoap3_walk.nodes.qos import LATCHED
 from hoap3_walk.nodes.run import run
 from hoap3_walk.nodes.sim_clock import on_clock_update
-from hoap3_walk.realtime import datalog
-from hoap3_walk.realtime.module import Output, RealtimeConfig, RealtimeModule, Taken
-from hoap3_walk.realtime.node_parameters import INTERPOLATOR_PARAMETERS
-from hoap3_walk.realtime.posture_queue import PostureQueue
-from hoap3_walk.resources import urdf_path
+from hoap3_walk.realtime.module import Output, Taken
+from hoap3_walk.realtime.node_parameters import INTERPOLATOR_PARAMETERS, realtime_module
 from hoap3_walk_msgs.msg import DataLog, PostureTarget
 
 
@@ -80,21 +76,12 @@ class Interpolator(Node):
     def __init__(self) -> None:
         super().__init__("interpolator")
         values = declare_all(self, INTERPOLATOR_PARAMETERS)
-        tick, batch_ticks, capacity = values["tick"], values["batch_ticks"], values["queue_capacity"]
+        tick, batch_ticks = values["tick"], values["batch_ticks"]
         self.add_on_set_parameters_callback(refuse_non_finite)
         if not self.get_parameter("use_sim_time").value:
             self.get_logger().warn("use_sim_time is false: commands are paced by the wall clock, not robot_sim's")
 
-        joints = joint_table(values["urdf_file"] or urdf_path())
-        queue = PostureQueue(capacity, np.array([j.lower for j in joints]), np.array([j.upper for j in joints]))
-        config = RealtimeConfig(
-            tick=tick,
-            batch_ticks=batch_ticks,
-            lead_batches=values["lead_batches"],
-            max_lead_batches=values["max_lead_batches"],
-            posture_wait=values["posture_wait"],
-        )
-        self.module = RealtimeModule(queue, config, values["default_step_size"])
+        self.module = realtime_module(values)  # raises on a bad URDF, with the reason
         self.add_post_set_parameters_callback(self.on_parameters_set)
 
         self.from_start = [convert.duration_msg((j + 1) * tick) for j in range(batch_ticks)]
@@ -118,7 +105,7 @@ class Interpolator(Node):
         else:
             self.create_timer(batch_ticks * tick, self.on_feed)
         self.get_logger().info(
-            f"queue of {capacity} postures, batches of {batch_ticks} ticks of "
+            f"queue of {values['queue_capacity']} postures, batches of {batch_ticks} ticks of "
             f"{tick * 1e3:g} ms; waiting for joint_states"
         )
 
@@ -151,10 +138,8 @@ class Interpolator(Node):
 
     def on_time_jump(self, jump: TimeJump) -> None:
         """A /clock update: feed robot_sim; a clock gone back starts again from joint_states."""
-        if jump.delta.nanoseconds > 0:
-            self.on_feed()
-        else:
-            self.publish(self.module.on_clock_back(-jump.delta.nanoseconds * 1e-9))
+        delta = jump.delta.nanoseconds * 1e-9
+        self.publish(self.module.on_clock(delta, self.now(), time.monotonic(), self.subscribed()))
 
     def on_feed(self) -> None:
         """Send what is due."""
@@ -174,8 +159,7 @@ class Interpolator(Node):
         try:
             angles, step_size, duration, start = convert.posture_target_of(msg)
         except ValueError as error:
-            self.module.refused += 1
-            self.publish(self.module.refuse("joint_targets", str(error), wall))
+            self.publish(self.module.refuse_posture(str(error), wall))
             return
         self.publish(self.module.on_posture(angles, step_size, duration, start, self.now(), wall, self.subscribed()))
 
@@ -185,26 +169,14 @@ class Interpolator(Node):
 
     def on_joint_states(self, angles: np.ndarray, stamp: float) -> None:
         """A joint measurement (rad, at `stamp` s): while starting, it starts the interpolation."""
-        if self.module.wants_joint_states:
-            self.publish(self.module.on_joint_states(angles, stamp, self.now()))
+        self.publish(self.module.on_joint_states(angles, stamp, self.now()))
 
     # --- output ---------------------------------------------------------------------------------------
 
     def publish_data_log(self, taken: Taken, now: float) -> None:
         """The §VI data log record of a posture taken from the queue, with the latest sensor values."""
-        event = taken.take
-        record = datalog.make_record(
-            time=now,
-            start_time=taken.start,
-            sequence=event.sequence,
-            steps=event.steps,
-            step_size=event.step_size,
-            fsr=self.sensors.fsr,
-            accel=self.sensors.accel,
-            gyro=self.sensors.gyro,
-            encoder=self.sensors.encoder,
-            command=event.target,
-        )
+        sensors = self.sensors
+        record = taken.record(now, sensors.fsr, sensors.accel, sensors.gyro, sensors.encoder)
         self.log_pub.publish(convert.data_log_msg(record))
 
     def publish_status(self) -> None:

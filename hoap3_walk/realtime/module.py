@@ -38,6 +38,7 @@ import numpy as np
 
 from hoap3_walk.diagnostics import Health, Level, format_value
 from hoap3_walk.model.joints import encoder_to_angles
+from hoap3_walk.realtime import datalog
 from hoap3_walk.realtime.interpolator import StepInterpolator, Take
 from hoap3_walk.realtime.posture_queue import PostureQueue
 from hoap3_walk.throttle import LogThrottle
@@ -80,6 +81,28 @@ class Taken:
 
     take: Take
     start: float
+
+    def record(
+        self, time: float, fsr: np.ndarray, accel: np.ndarray, gyro: np.ndarray, encoder: np.ndarray
+    ) -> np.ndarray:
+        """Its §VI data log record, taken at simulated time `time` (s), with the latest sensor values.
+
+        `fsr`: the eight FSR forces (N), `accel` (m/s^2), `gyro` (rad/s), `encoder`: the 21 joints'
+        encoder pulses; NaN where not received yet. The commanded pulses are the posture's.
+        """
+        event = self.take
+        return datalog.make_record(
+            time=time,
+            start_time=self.start,
+            sequence=event.sequence,
+            steps=event.steps,
+            step_size=event.step_size,
+            fsr=fsr,
+            accel=accel,
+            gyro=gyro,
+            encoder=encoder,
+            command=event.target,
+        )
 
 
 @dataclass
@@ -191,6 +214,11 @@ class RealtimeModule:
             out.warnings.append(f"{what} refused: {reason}")
         return out
 
+    def refuse_posture(self, reason: str, wall: float) -> Output:
+        """A joint_targets message that could not be read at wall time `wall` (s): counted, and `refuse`d."""
+        self.refused += 1
+        return self.refuse("joint_targets", reason, wall)
+
     def on_posture(
         self,
         angles: np.ndarray,
@@ -213,8 +241,7 @@ class RealtimeModule:
                 )
             self.queue.push(angles, step_size=step_size, duration=duration, start_time=start)
         except ValueError as error:
-            self.refused += 1
-            return self.refuse("joint_targets", str(error), wall)
+            return self.refuse_posture(str(error), wall)
         out = Output()
         self.last_posture_wall = wall
         if self.queue.overflows > self.overflows_logged:
@@ -276,6 +303,12 @@ class RealtimeModule:
         )
         self.restart_pending = True
         return out.extend(self._set_feeding(False, -math.inf))
+
+    def on_clock(self, delta: float, now: float, wall: float, subscribed: bool) -> Output:
+        """A simulated clock update by `delta` s to `now` (s): forward, `feed`; back (or standing), `on_clock_back`."""
+        if delta > 0:
+            return self.feed(now, wall, subscribed)
+        return self.on_clock_back(abs(delta))  # abs: a standing clock goes back by 0.000 s, not -0.000
 
     def on_wall_check(self, now: float, wall: float, subscribed: bool) -> Output:
         """A periodic wall-clock check: a wait for postures that lasted posture_wait ends (the last is held).

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
+from hoap3_walk.model.joints import joint_limits
 from hoap3_walk.parameter_spec import ParameterSpec
-from hoap3_walk.realtime.posture_queue import MAX_STEP_SIZE
+from hoap3_walk.realtime.module import RealtimeConfig, RealtimeModule
+from hoap3_walk.realtime.posture_queue import MAX_STEP_SIZE, PostureQueue
+from hoap3_walk.resources import urdf_path
 
 INTERPOLATOR_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
@@ -45,3 +50,20 @@ INTERPOLATOR_PARAMETERS: tuple[ParameterSpec, ...] = (
         "urdf_file", "", "robot URDF for the joint limits; empty: the package's urdf/hoap3.urdf", read_only=True
     ),
 )
+
+
+def realtime_module(values: dict[str, Any]) -> RealtimeModule:
+    """The interpolator's real-time module from its parameter values (name -> value).
+
+    The posture queue holds `queue_capacity` postures checked against the joint limits of `urdf_file`
+    (empty: the package's URDF); a missing or bad URDF raises (OSError, ValueError) with the reason.
+    """
+    queue = PostureQueue(values["queue_capacity"], *joint_limits(values["urdf_file"] or urdf_path()))
+    config = RealtimeConfig(
+        tick=values["tick"],
+        batch_ticks=values["batch_ticks"],
+        lead_batches=values["lead_batches"],
+        max_lead_batches=values["max_lead_batches"],
+        posture_wait=values["posture_wait"],
+    )
+    return RealtimeModule(queue, config, values["default_step_size"])
