@@ -1,6 +1,7 @@
 """gait_generator's behaviour on fake clocks: the start, pacing, the balance lockstep, commands, falls."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from hoap3_walk.gait.parameters import GaitParameters
 from hoap3_walk.gait.planar import Pose2D
 from hoap3_walk.gait.runner import START_DELAY, BalanceMode, GaitRunner, RunnerConfig
 from hoap3_walk.model.joints import JOINT_NAMES
+from hoap3_walk.resources import urdf_path
 
 G = np.array([0.0, 0.0, 9.81])
 
@@ -305,3 +307,19 @@ def test_the_nodes_parameter_table_makes_the_default_runner_generator_and_gait()
     writable = {spec.name for spec in GAIT_GENERATOR_PARAMETERS if not spec.read_only}
     assert {"lead_time", "max_feedback_age", "balance_wait", "cmd_timeout"} <= writable
     assert all(spec.description for spec in GAIT_GENERATOR_PARAMETERS)
+
+
+def test_the_nodes_runner_walks_from_the_gait_parameters_clipped_to_the_urdfs_joint_limits():
+    from hoap3_walk.gait.generator import GeneratorConfig
+    from hoap3_walk.gait.node_parameters import GAIT_GENERATOR_PARAMETERS, gait_runner
+    from hoap3_walk.model.joints import joint_limits
+
+    values = {spec.name: spec.default for spec in GAIT_GENERATOR_PARAMETERS}
+    runner = gait_runner({**values, "gait.step_length": 0.03, "lead_time": 0.08}, urdf_path())
+    assert runner.base == replace(GaitParameters(), step_length=0.03) and runner.generator.params == runner.base
+    assert runner.config == replace(RunnerConfig(), lead_time=0.08)
+    assert runner.generator.config == GeneratorConfig()
+    lower, upper = joint_limits(urdf_path())
+    assert runner.lower.tolist() == lower.tolist() and runner.upper.tolist() == upper.tolist()
+    with pytest.raises(ValueError, match="com_reference must be 'static' or 'preview', not 'lipm'"):
+        gait_runner({**values, "com_reference": "lipm"}, urdf_path())

@@ -629,6 +629,12 @@ def test_joint_states_and_imu_samples_are_read_and_bad_ones_refused_with_the_rea
     ):
         with pytest.raises(ValueError, match=reason):
             convert.joint_angles_of(bad)
+    # by name, unchecked (the gait runner ignores what is not finite); names and positions unpaired: None
+    joints = convert.joint_positions_of(JointState(name=["r_knee", "l_knee"], position=[0.5, math.nan]))
+    assert list(joints) == ["r_knee", "l_knee"] and joints["r_knee"] == 0.5 and math.isnan(joints["l_knee"])
+    assert convert.joint_positions_of(JointState(name=list(JOINT_NAMES), position=list(positions[:5]))) is None
+    assert convert.joint_positions_of(JointState(name=[], position=[0.1])) is None
+    assert convert.joint_positions_of(JointState()) == {}
     imu = Imu()
     imu.linear_acceleration.z, imu.angular_velocity.x = 9.81, 0.2
     accel, gyro = convert.imu_of(imu)

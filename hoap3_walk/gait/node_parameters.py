@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import fields
+from pathlib import Path
 from typing import Any
 
-from hoap3_walk.gait.generator import GeneratorConfig
+from hoap3_walk.gait.generator import GaitGenerator, GeneratorConfig
 from hoap3_walk.gait.parameters import RANGES, GaitParameters
-from hoap3_walk.gait.runner import RunnerConfig
+from hoap3_walk.gait.runner import GaitRunner, RunnerConfig
+from hoap3_walk.model.joints import joint_limits
 from hoap3_walk.parameter_spec import ParameterSpec
 
 COM_REFERENCES = ("static", "preview")
@@ -83,3 +85,13 @@ def generator_config(values: dict[str, Any]) -> GeneratorConfig:
 def runner_config(values: dict[str, Any]) -> RunnerConfig:
     """The runner's settings (lead, feedback age, balance wait, cmd timeout, interpolator wait)."""
     return RunnerConfig(**{name: values[name] for name in RUNNER_PARAMETERS})
+
+
+def gait_runner(values: dict[str, Any], urdf: str | Path) -> GaitRunner:
+    """gait_generator's runner from its parameter values, its postures clipped to the joint limits of `urdf`.
+
+    The walk starts from the `gait.*` parameters; ValueError for a CoM reference the generator does not have.
+    """
+    base = gait_parameters_of(values)
+    generator = GaitGenerator(generator_config(values), base)
+    return GaitRunner(generator, base, runner_config(values), *joint_limits(urdf))

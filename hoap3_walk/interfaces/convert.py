@@ -506,6 +506,16 @@ def joint_angles_of(msg: Any) -> np.ndarray:
     return angles
 
 
+def joint_positions_of(msg: Any) -> dict[str, float] | None:
+    """The positions (rad) by joint name of a sensor_msgs/JointState; None when names and positions do not pair up.
+
+    The values are not checked (the gait runner ignores a measurement with a NaN or infinite one).
+    """
+    if len(msg.name) != len(msg.position):
+        return None
+    return dict(zip(msg.name, msg.position, strict=True))
+
+
 def imu_of(msg: Any) -> tuple[np.ndarray, np.ndarray]:
     """(accelerometer (m/s^2), gyro (rad/s)) of a sensor_msgs/Imu; ValueError for a NaN or infinite value."""
     a, w = msg.linear_acceleration, msg.angular_velocity

@@ -42,16 +42,10 @@ from visualization_msgs.msg import MarkerArray
 
 from hoap3_walk.gait.commands import Velocity
 from hoap3_walk.gait.envelope import VelocityEnvelope as Envelope
-from hoap3_walk.gait.generator import GaitGenerator
-from hoap3_walk.gait.node_parameters import (
-    GAIT_GENERATOR_PARAMETERS,
-    gait_parameters_of,
-    generator_config,
-    runner_config,
-)
-from hoap3_walk.gait.runner import GaitRunner, Output
+from hoap3_walk.gait.node_parameters import GAIT_GENERATOR_PARAMETERS, gait_runner
+from hoap3_walk.gait.runner import Output
 from hoap3_walk.interfaces import convert
-from hoap3_walk.model.joints import JOINT_NAMES, joint_table
+from hoap3_walk.model.joints import JOINT_NAMES
 from hoap3_walk.nodes.convert import footprint_markers, matrix_from_pose, seconds
 from hoap3_walk.nodes.diagnostics import log_lines, publish_diagnostics
 from hoap3_walk.nodes.params import declare_all, refuse_non_finite
@@ -73,11 +67,7 @@ class GaitGeneratorNode(Node):
         values = declare_all(self, GAIT_GENERATOR_PARAMETERS)
         self.add_on_set_parameters_callback(refuse_non_finite)
         self.stamped = values["stamped"]
-        base = gait_parameters_of(values)
-        generator = GaitGenerator(generator_config(values), base)  # raises on a bad com_reference
-        table = joint_table(urdf_path())
-        limits = np.array([j.lower for j in table]), np.array([j.upper for j in table])
-        self.runner = GaitRunner(generator, base, runner_config(values), *limits)
+        self.runner = gait_runner(values, urdf_path())  # raises on a bad com_reference
 
         twist_type = TwistStamped if self.stamped else Twist
         self.create_subscription(twist_type, "cmd_vel", self.on_cmd_vel, 10)
@@ -165,12 +155,9 @@ class GaitGeneratorNode(Node):
 
     def on_joint_states(self, msg: JointState) -> None:
         """The measured joints: the start posture, what is held after a fall, and the walk odometry."""
-        if len(msg.name) == len(msg.position):
-            self.publish(
-                self.runner.on_joint_states(
-                    dict(zip(msg.name, msg.position, strict=True)), seconds(msg.header.stamp), time.monotonic()
-                )
-            )
+        joints = convert.joint_positions_of(msg)
+        if joints is not None:  # names and positions that do not pair up: ignored
+            self.publish(self.runner.on_joint_states(joints, seconds(msg.header.stamp), time.monotonic()))
 
     def on_robot_pose(self, msg: PoseStamped) -> None:
         """The tracked base pose: where the robot is, and its height for the fall detector."""
