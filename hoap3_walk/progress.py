@@ -6,6 +6,7 @@ keep their output clean.
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from collections.abc import Iterable, Iterator
 from typing import Any, TypeVar
@@ -38,3 +39,21 @@ def counter(*, desc: str, unit: str = "msg", enabled: bool | None = None) -> Any
     from tqdm import tqdm
 
     return tqdm(desc=desc, unit=unit, file=sys.stderr, dynamic_ncols=True)
+
+
+def seconds_bar(enabled: bool, *, total: float, desc: str) -> Any:
+    """A context of a tqdm bar of seconds (set `bar.n`, then `bar.refresh()`), closed at its end.
+
+    Its value is None when not `enabled` (the bar is shown when asked for, terminal or not: the player's
+    `progress` parameter). Total and count are shown to a tenth of a second.
+    """
+    if not enabled:
+        return contextlib.nullcontext(None)
+    from tqdm import tqdm
+
+    return tqdm(
+        total=round(total, 1),
+        unit="s",
+        desc=desc,
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]",
+    )

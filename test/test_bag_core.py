@@ -1,5 +1,6 @@
 """Core bag package: schemas, QoS YAML, CDR/TF, writer/reader round trip, bad files. No DDS."""
 
+import dataclasses
 import math
 import shutil
 from pathlib import Path
@@ -21,7 +22,7 @@ from hoap3_walk.bag.errors import (
     SchemaError,
     TruncatedBagError,
 )
-from hoap3_walk.bag.qos import TF_STATIC_QOS, QosProfile, dump_qos_profiles, parse_qos_profiles
+from hoap3_walk.bag.qos import TF_STATIC_QOS, QosProfile, dump_qos_profiles, parse_qos_profiles, replay_offer
 from hoap3_walk.bag.reader import BagReader
 from hoap3_walk.bag.schema import (
     SEPARATOR,
@@ -210,6 +211,27 @@ def test_bad_qos_text_is_a_clear_error(text):
 
 
 # -- CDR and TF -------------------------------------------------------------------------------------
+
+
+def test_a_replayed_topic_is_offered_its_publishers_common_reliability_and_durability():
+    latched = QosProfile(depth=1, durability="transient_local")
+    offer = replay_offer([latched, dataclasses.replace(latched, depth=5)])
+    assert (offer.reliability, offer.durability, offer.depth, offer.history) == (
+        "reliable",
+        "transient_local",
+        5,
+        "keep_last",
+    )
+    best_effort = QosProfile(reliability="best_effort", depth=7)
+    assert replay_offer([best_effort]) == QosProfile(reliability="best_effort", depth=7)
+    # publishers that differ (or none recorded): the default, reliable and volatile
+    mixed = replay_offer([best_effort, latched])
+    assert (mixed.reliability, mixed.durability, mixed.depth) == ("reliable", "volatile", 7)
+    assert replay_offer([]) == QosProfile(depth=100)
+    # no known depth (keep-all, or "unknown" recorded as 0): 1 for a latched topic, 100 for a stream
+    unknown = QosProfile(history="keep_all", depth=0, durability="transient_local")
+    assert replay_offer([unknown]).depth == 1
+    assert replay_offer([QosProfile(history="unknown", depth=0)]).depth == 100
 
 
 def test_tf_message_cdr_is_what_rosbags_decodes():

@@ -8,7 +8,20 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from hoap3_walk.bag.playback import MAX_NAP, TURN_MESSAGES, Playback, PlaybackClock, SubscriberWait
+from hoap3_walk.bag.errors import BagError
+from hoap3_walk.bag.playback import (
+    CONTROL_SERVICES,
+    MAX_NAP,
+    PLAYER_PARAMETERS,
+    TURN_MESSAGES,
+    Playback,
+    PlaybackClock,
+    SubscriberWait,
+    control,
+    open_bag,
+    playback_of,
+    reader_warnings,
+)
 from hoap3_walk.bag.qos import QosProfile
 from hoap3_walk.bag.reader import BagMessage
 from hoap3_walk.bag.writer import BagWriter
@@ -192,6 +205,81 @@ def call(node, name: str) -> Trigger.Response:
     assert wait_until(future.done, 30), f"{name} did not answer"
     node.destroy_client(client)
     return future.result()
+
+
+def test_the_pause_and_step_services_answer_what_they_did():
+    clock = PlaybackClock()
+    clock.start(0, 0.0)
+    assert CONTROL_SERVICES == ("pause", "resume", "toggle_paused", "play_next")
+    assert control(clock, "play_next", 1.0) == (False, "not paused: play_next steps a paused player")
+    assert control(clock, "resume", 1.0) == (False, "not paused")
+    assert control(clock, "pause", 1.0) == (True, "paused") and clock.file_now(5.0) == 1 * S
+    assert control(clock, "pause", 2.0) == (False, "already paused")
+    assert control(clock, "play_next", 2.0) == (True, "one message") and clock.steps == 1
+    assert control(clock, "resume", 3.0) == (True, "playing") and clock.file_now(4.0) == 2 * S
+    assert control(clock, "toggle_paused", 4.0) == (True, "paused") and clock.paused
+    assert control(clock, "toggle_paused", 5.0) == (True, "playing") and not clock.paused
+    with pytest.raises(ValueError, match="no player service 'stop'"):
+        control(clock, "stop", 5.0)
+
+
+def test_loop_changes_while_playing_and_the_other_parameters_are_ignored():
+    playback = Playback(lambda: FILE, PlaybackClock(rate=2.0), start=0)
+    playback.set_parameters({"loop": True, "rate": 5.0})
+    assert playback.loop and playback.clock.rate == 2.0
+    playback.set_parameters({"start_offset": 1.0})
+    assert playback.loop and playback.start == 0
+    playback.set_parameters({"loop": False})
+    assert not playback.loop
+
+
+PLAYER_DEFAULTS = {spec.name: spec.default for spec in PLAYER_PARAMETERS}
+
+
+def write_latched_and_stream(path) -> None:
+    """/description (transient local) at 1 s, /chatter (volatile) every 0.5 s from 1 s to 3 s."""
+    writer = BagWriter(path)
+    writer.add_topic("/description", "std_msgs/msg/String", [QosProfile(depth=1, durability="transient_local")])
+    writer.add_topic("/chatter", "std_msgs/msg/String", [QosProfile()])
+    writer.write("/description", bytes(serialize_message(String(data="urdf"))), 1 * S, 1 * S, 0)
+    for i in range(5):
+        t = 1 * S + i * S // 2
+        writer.write("/chatter", bytes(serialize_message(String(data=f"message {i}"))), t, t, i)
+    writer.close()
+
+
+def test_the_playback_of_the_parameters_starts_at_the_offset_and_latches_the_transient_local_topics(tmp_path):
+    path = tmp_path / "two.mcap"
+    write_latched_and_stream(path)
+    values = {**PLAYER_DEFAULTS, "file": str(path), "start_offset": 1.2, "rate": 2.0, "loop": True}
+    reader = open_bag(values)
+    playback = playback_of(reader, ["/description", "/chatter"], {**values, "clock": True, "clock_rate": 50.0})
+    assert playback.start == reader.start_time + int(1.2 * S) and playback.latched == {"/description"}
+    assert playback.loop and playback.clock_period == pytest.approx(0.02) and playback.clock.rate == 2.0
+    assert not playback.clock.paused
+    first = playback.turn(10.0)  # the latched description from before the offset goes out at the start
+    assert [topic for topic, _ in first.messages] == ["/description"]
+    # the first message after the offset, 1.5 s, is due 0.3 s of file time later: 0.15 s at rate 2
+    # (and /clock, at the start's file time, is due again sooner: the nap is its period)
+    assert first.clock == playback.start and first.nap == pytest.approx(0.02)
+    assert [topic for topic, _ in playback.turn(10.15).messages] == ["/chatter"]
+    only = playback_of(reader, ["/chatter"], {**values, "start_paused": True, "loop": False})
+    assert only.latched == set() and only.clock_period is None and only.clock.paused and not only.loop
+    assert all(topic == "/chatter" for topic, _ in only.turn(10.0).messages)
+
+
+def test_the_file_to_play_must_be_set_and_readable_and_its_warnings_are_said(tmp_path):
+    with pytest.raises(BagError, match="no file to play: set the parameter file"):
+        open_bag(PLAYER_DEFAULTS)
+    with pytest.raises(BagError, match=r"none\.mcap"):
+        open_bag({**PLAYER_DEFAULTS, "file": str(tmp_path / "none.mcap")})
+    path = tmp_path / "two.mcap"
+    write_latched_and_stream(path)
+    reader = open_bag({**PLAYER_DEFAULTS, "file": str(path)})
+    assert reader_warnings(reader) == []
+    reader.warnings.append("the rosbag2 metadata record is not a map")
+    reader.skipped["/raw"] = "no schema"
+    assert reader_warnings(reader) == ["the rosbag2 metadata record is not a map", "not playing /raw: no schema"]
 
 
 @pytest.mark.ros

@@ -8,9 +8,10 @@ moves the frozen file time to it, as `ros2 bag play`'s `play_next` does.
 
 `Playback` is the player's whole schedule on top of that clock: which recorded messages go out at a wall
 time, the transient-local messages before the start offset, `/clock` at its rate, the passes of a loop, and
-how long to wait before asking again. `SubscriberWait` is the optional wait for subscribers before it.
-Plain Python: the player node calls them with its times and publishes what they return (tested with a
-fake clock).
+how long to wait before asking again (`playback_of`: the one of the player's parameters). `SubscriberWait`
+is the optional wait for subscribers before it; `control` answers the pause and step services. Plain
+Python: the player node calls them with its times and publishes what they return (tested with a fake
+clock).
 """
 
 from __future__ import annotations
@@ -19,8 +20,10 @@ import functools
 import math
 from collections.abc import Callable, Collection, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from hoap3_walk.bag.errors import BagError
+from hoap3_walk.bag.qos import replay_offer
 from hoap3_walk.bag.reader import BagMessage, BagReader
 from hoap3_walk.parameter_spec import ParameterSpec
 
@@ -152,6 +155,14 @@ class Playback:
         self._started = False  # the pass in progress has let its first message out
         self._next_clock = 0.0  # wall time (s) /clock is due next
 
+    def set_parameters(self, changes: dict[str, Any]) -> None:
+        """Player parameters changed while playing (name -> value): `loop` applies at the end of this pass.
+
+        The others are fixed at the start and are ignored.
+        """
+        if "loop" in changes:
+            self.loop = bool(changes["loop"])
+
     def turn(self, wall: float) -> PlaybackTurn:
         """What to publish at wall time `wall` (s, monotonic) and how long to wait before the next turn."""
         out = PlaybackTurn(finished=self.finished)
@@ -204,6 +215,30 @@ class Playback:
         self.finished = not (self.loop and self._started)
         self._messages = None
         return None
+
+
+# The pause and step services, with `ros2 bag play`'s names (std_srvs/Trigger answers), in creation order.
+CONTROL_SERVICES = ("pause", "resume", "toggle_paused", "play_next")
+
+
+def control(clock: PlaybackClock, service: str, wall: float) -> tuple[bool, str]:
+    """Service `service` of `CONTROL_SERVICES` called at wall time `wall` (s): its (success, message).
+
+    pause and resume fail when there is nothing to do; toggle_paused always succeeds and says the state it
+    left; play_next lets one message out of a paused player and fails when playing.
+    """
+    if service == "pause":
+        done = clock.pause(wall)
+        return done, "paused" if done else "already paused"
+    if service == "resume":
+        done = clock.resume(wall)
+        return done, "playing" if done else "not paused"
+    if service == "toggle_paused":
+        return True, "paused" if clock.toggle(wall) else "playing"
+    if service == "play_next":
+        done = clock.step()
+        return done, "one message" if done else "not paused: play_next steps a paused player"
+    raise ValueError(f"no player service {service!r}; they are {', '.join(CONTROL_SERVICES)}")
 
 
 class SubscriberWait:
@@ -272,3 +307,37 @@ def topics_to_play(reader: BagReader, chosen: list[str], start_offset: float, cl
         raise BagError(f"{reader.path}: start offset {start_offset} s is past its end ({reader.duration:.3f} s)")
     wanted = chosen or sorted(reader.topics)
     return [name for name in wanted if not (clock and name == CLOCK_TOPIC)]
+
+
+def open_bag(values: dict[str, Any]) -> BagReader:
+    """The file of the player's parameter values (`file`, `allow_truncated`), read and checked whole.
+
+    BagError when no file is set, or the file is missing, not MCAP, corrupt or (unless allowed) truncated.
+    """
+    if not values["file"]:
+        raise BagError("no file to play: set the parameter file")
+    return BagReader(values["file"], allow_truncated=values["allow_truncated"])
+
+
+def reader_warnings(reader: BagReader) -> list[str]:
+    """What to warn of before playing `reader`'s file: its own warnings, then each topic it cannot play."""
+    return [*reader.warnings, *(f"not playing {topic}: {reason}" for topic, reason in reader.skipped.items())]
+
+
+def playback_of(reader: BagReader, topics: list[str], values: dict[str, Any]) -> Playback:
+    """The playback of `topics` of `reader`'s file by the player's parameter values.
+
+    From `start_offset` s after the file's start at `rate`, paused with `start_paused`, looping with
+    `loop`, /clock at `clock_rate` Hz with `clock`. A topic whose recorded publishers all offered
+    transient-local (its replay offer, `replay_offer`, is) is latched: its last message before the start
+    offset is published at the start.
+    """
+    latched = {name for name in topics if replay_offer(reader.topics[name].qos).durability == "transient_local"}
+    return Playback(
+        functools.partial(reader.messages, topics=list(topics)),
+        PlaybackClock(values["rate"], paused=values["start_paused"]),
+        start=reader.start_time + int(values["start_offset"] * 1e9),
+        latched=latched,
+        clock_period=1.0 / values["clock_rate"] if values["clock"] else None,
+        loop=values["loop"],
+    )

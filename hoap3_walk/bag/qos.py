@@ -165,3 +165,26 @@ def parse_qos_profiles(
         except ValueError as error:
             raise CorruptBagError(f"{where}[{index}]: {error}") from error
     return profiles
+
+
+def replay_offer(recorded: Sequence[QosProfile]) -> QosProfile:
+    """The QoS to publish a recorded topic with: rosbag2's `adapt_offer_to_recorded_offers`.
+
+    The recorded publishers' common reliability and durability; reliable and volatile when they differ
+    (or none was recorded). History keep-last, as deep as the deepest recorded keep-last depth, or 100
+    (volatile) / 1 (transient local) when the recording does not know one ("unknown", keep-all, 0).
+    """
+    first = recorded[0] if recorded else None
+    same = first is not None and all(
+        (q.reliability, q.durability) == (first.reliability, first.durability) for q in recorded
+    )
+    reliable = not same or first is None or first.reliability != "best_effort"
+    latched = same and first is not None and first.durability == "transient_local"
+    depths = [q.depth for q in recorded if q.history == "keep_last" and q.depth > 0]
+    depth = max(depths) if depths else (1 if latched else 100)
+    return QosProfile(
+        history="keep_last",
+        depth=depth,
+        reliability="reliable" if reliable else "best_effort",
+        durability="transient_local" if latched else "volatile",
+    )

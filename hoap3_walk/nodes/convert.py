@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3, WrenchStamped
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import ColorRGBA
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -44,6 +45,13 @@ def stamp(seconds: float) -> Time:
     """builtin_interfaces/Time of a time in seconds."""
     nanoseconds = round(seconds * 1e9)
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def clock_msg(nanoseconds: int) -> Clock:
+    """rosgraph_msgs/Clock of a time in ns (a recording's log time)."""
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = divmod(nanoseconds, 1_000_000_000)
+    return msg
 
 
 def seconds(time: Time) -> float:

@@ -35,23 +35,28 @@ from rclpy.duration import Duration
 from rclpy.exceptions import NameValidationException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy
 from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from hoap3_walk.bag.errors import BagError
 from hoap3_walk.bag.playback import (
     CLOCK_TOPIC,
+    CONTROL_SERVICES,
     PLAYER_PARAMETERS,
-    Playback,
-    PlaybackClock,
     SubscriberWait,
+    control,
+    open_bag,
+    playback_of,
+    reader_warnings,
     topics_to_play,
 )
 from hoap3_walk.bag.reader import BagReader
+from hoap3_walk.nodes.convert import clock_msg
 from hoap3_walk.nodes.params import declare_all
 from hoap3_walk.nodes.qos import message_class, offer_qos
 from hoap3_walk.nodes.run import START_ERRORS, run
+from hoap3_walk.progress import seconds_bar
 
 STOP_JOIN = 2.0  # s to wait for the playback thread at the stop (well inside run.STOP_DEADLINE)
 CLOCK_DEPTH = 100  # /clock samples a reliable writer keeps for a reader that stalls (1 s at 100 Hz)
@@ -69,67 +74,38 @@ class Player(Node):
         self.wait_for_subscribers, self.wait_timeout = values["wait_for_subscribers"], values["wait_timeout"]
         self._control = threading.Condition()  # the playback's: the thread's turns and the services' changes
 
-        if reader is None:
-            if not values["file"]:
-                raise BagError("no file to play: set the parameter file")
-            reader = BagReader(values["file"], allow_truncated=values["allow_truncated"])
-        self.reader = reader
+        self.reader = reader if reader is not None else open_bag(values)  # checked whole before any publisher
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        for warning in reader.warnings:
+        for warning in reader_warnings(self.reader):
             self.get_logger().warning(warning)
-        for topic, reason in reader.skipped.items():
-            self.get_logger().warning(f"not playing {topic}: {reason}")
         chosen = [self.resolve_topic_name(n) for n in values["topics"] or [] if n]
-        wanted = topics_to_play(reader, chosen, self.start_offset, self.clock)
+        wanted = topics_to_play(self.reader, chosen, self.start_offset, self.clock)
         self._publishers_by_topic: dict[str, Any] = {}
-        self.latched: set[str] = set()
         for name in wanted:
-            info = reader.topics[name]
+            info = self.reader.topics[name]
             try:
                 cls = message_class(info.type)
             except (ImportError, AttributeError, BagError) as error:
                 self.get_logger().warning(f"not playing {name}: its type {info.type} is not installed ({error})")
                 continue
-            qos = offer_qos(info.qos)
-            if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
-                self.latched.add(name)
-            self._publishers_by_topic[name] = self.create_publisher(cls, name, qos)
-        self._clock_publisher = None
-        if self.clock:
-            from rosgraph_msgs.msg import Clock
-
-            self._clock_message = Clock
-            self._clock_publisher = self.create_publisher(Clock, CLOCK_TOPIC, CLOCK_DEPTH)
-        self.playback = Playback(
-            functools.partial(reader.messages, topics=list(self._publishers_by_topic)),
-            PlaybackClock(self.rate, paused=values["start_paused"]),
-            start=reader.start_time + int(self.start_offset * 1e9),
-            latched=self.latched,
-            clock_period=1.0 / values["clock_rate"] if self.clock else None,
-            loop=values["loop"],
-        )
+            self._publishers_by_topic[name] = self.create_publisher(cls, name, offer_qos(info.qos))
+        self._clock_publisher = self.create_publisher(Clock, CLOCK_TOPIC, CLOCK_DEPTH) if self.clock else None
+        self.playback = playback_of(self.reader, list(self._publishers_by_topic), values)
         self.finished: Future = Future()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._play, name="player", daemon=True)
-        for name, handler in (
-            ("~/pause", self._on_pause),
-            ("~/resume", self._on_resume),
-            ("~/toggle_paused", self._on_toggle),
-            ("~/play_next", self._on_play_next),
-        ):
-            self.create_service(Trigger, name, handler)
+        for service in CONTROL_SERVICES:
+            self.create_service(Trigger, f"~/{service}", functools.partial(self._on_control, service))
         self.get_logger().info(
-            f"playing {reader.path}: {len(self._publishers_by_topic)} topics, {reader.duration:.3f} s, "
+            f"playing {self.reader.path}: {len(self._publishers_by_topic)} topics, {self.reader.duration:.3f} s, "
             f"rate {self.rate}, from {self.start_offset} s{', looping' if self.playback.loop else ''}"
         )
         self._thread.start()
 
     def _on_parameters_set(self, parameters: list[Parameter]) -> None:
         """`loop` applies at the end of the pass in progress."""
-        for parameter in parameters:
-            if parameter.name == "loop":
-                with self._control:
-                    self.playback.loop = parameter.value
+        with self._control:
+            self.playback.set_parameters({p.name: p.value for p in parameters})
 
     @property
     def loop(self) -> bool:
@@ -153,30 +129,11 @@ class Player(Node):
         return {name: publisher.get_subscription_count() for name, publisher in self._publishers_by_topic.items()}
 
     # -- pause and step (services; the playback thread waits on `_control`) -------------------------------
-    def _control_change(self, change) -> bool:
+    def _on_control(self, service: str, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """Answer `service` (see `playback.control`) and wake the playback thread for the change."""
         with self._control:
-            changed = change(time.monotonic())
+            response.success, response.message = control(self.playback.clock, service, time.monotonic())
             self._control.notify_all()
-        return changed
-
-    def _on_pause(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        response.success = self._control_change(self.playback.clock.pause)
-        response.message = "paused" if response.success else "already paused"
-        return response
-
-    def _on_resume(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        response.success = self._control_change(self.playback.clock.resume)
-        response.message = "playing" if response.success else "not paused"
-        return response
-
-    def _on_toggle(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        paused = self._control_change(self.playback.clock.toggle)
-        response.success, response.message = True, "paused" if paused else "playing"
-        return response
-
-    def _on_play_next(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        response.success = self._control_change(lambda _wall: self.playback.clock.step())
-        response.message = "one message" if response.success else "not paused: play_next steps a paused player"
         return response
 
     def _play_all(self, bar: Any = None) -> None:
@@ -185,9 +142,7 @@ class Player(Node):
             with self._control:
                 turn = self.playback.turn(time.monotonic())
             if turn.clock is not None and self._clock_publisher is not None:
-                message = self._clock_message()
-                message.clock.sec, message.clock.nanosec = divmod(turn.clock, 1_000_000_000)
-                self._clock_publisher.publish(message)
+                self._clock_publisher.publish(clock_msg(turn.clock))
             for topic, data in turn.messages:
                 self._publishers_by_topic[topic].publish(data)
             if bar is not None and turn.file_time is not None:
@@ -203,21 +158,8 @@ class Player(Node):
         try:
             if self.wait_for_subscribers:
                 self._wait_for_subscribers()
-            bar = None
-            if self.progress:
-                from tqdm import tqdm
-
-                bar = tqdm(
-                    total=round(self.reader.duration, 1),
-                    unit="s",
-                    desc=self.reader.path.name,
-                    bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]",
-                )
-            try:
+            with seconds_bar(self.progress, total=self.reader.duration, desc=self.reader.path.name) as bar:
                 self._play_all(bar)
-            finally:
-                if bar is not None:
-                    bar.close()
             for publisher in self._publishers_by_topic.values():
                 publisher.wait_for_all_acked(Duration(seconds=2.0))  # reliable delivery before the process ends
         except Exception as error:  # the context went away under us (Ctrl-C), or a file error mid-play

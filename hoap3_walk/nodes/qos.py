@@ -8,6 +8,7 @@ from typing import Any
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hoap3_walk.bag.qos import QosProfile as RecordedQos
+from hoap3_walk.bag.qos import replay_offer
 from hoap3_walk.bag.schema import split_type_name
 
 # A state that a late subscriber must still get: the last message is kept for it (transient local).
@@ -48,17 +49,13 @@ def message_class(type_name: str) -> Any:
 
 
 def offer_qos(recorded: tuple[RecordedQos, ...]) -> QoSProfile:
-    """The QoS to publish a recorded topic with (see the module docstring)."""
-    same = bool(recorded) and all(
-        (q.reliability, q.durability) == (recorded[0].reliability, recorded[0].durability) for q in recorded
-    )
-    reliable = not same or recorded[0].reliability != "best_effort"
-    latched = same and recorded[0].durability == "transient_local"
-    depths = [q.depth for q in recorded if q.history == "keep_last" and q.depth > 0]
-    depth = max(depths) if depths else (1 if latched else 100)
+    """The QoS to publish a recorded topic with (`hoap3_walk.bag.qos.replay_offer`)."""
+    offer = replay_offer(recorded)
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        depth=offer.depth,
+        reliability=ReliabilityPolicy.RELIABLE if offer.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL
+        if offer.durability == "transient_local"
+        else DurabilityPolicy.VOLATILE,
     )
