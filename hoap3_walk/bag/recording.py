@@ -1,20 +1,44 @@
-"""The recorder node's behaviour without ROS: its parameters, which topics it records, and its /tf.
+"""The recorder node's behaviour without ROS: its parameters, which topics it records, its /tf, the file.
 
 `TopicChoice` decides, topic by topic, whether one the graph shows is recorded, ignored for good (with
 the reason) or looked at again later. `RecordedTf` turns the recorded joint_states, tracked poses and
 robot_description into the /tf and /tf_static messages the recorder writes beside them (one /tf_static
-before the first /tf, again after a new model).
+before the first /tf, again after a new model). `Recording` is the recorder's whole file on top of
+them: the topics it adds as discovery finds them, every message written, the first write error that
+ends the recording, and what to log; the node subscribes, takes the messages and logs what it returns.
+
+Times: log time = the DDS reception time and publish time = the DDS source timestamp of each message
+(the `received_timestamp` / `source_timestamp` of rclpy's message info), both on the wall clock, as
+`ros2 bag record` does by default. Simulated time is in the recorded `/clock` and in the header stamps.
+
+/tf (tf2_msgs/TFMessage, which cannot be published live: there is no tf2_msgs wheel) and /tf_static are
+written so that Foxglove can draw the robot from `robot_description`: each `joint_states` message
+becomes one `/tf` message of every movable joint (forward kinematics of
+`hoap3_walk.model.kinematics.RobotModel`, the packaged URDF or the recorded `robot_description`), each
+`tracking/robot_pose` (in `map`) becomes `odom -> base_link`, and the fixed joints plus an identity
+`map -> odom` go to `/tf_static` (transient local, depth 1). Their stamps are the source messages'
+header stamps; their log and publish times those of the source message.
 """
 
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Sequence
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
-from hoap3_walk.bag.tf import TfGenerator, Transform
+from hoap3_walk.bag.errors import BagError, BagWriteError, SchemaError
+from hoap3_walk.bag.qos import TF_QOS, TF_STATIC_QOS, QosProfile
+from hoap3_walk.bag.schema import TF_MESSAGE_DEFINITION, MessageDefinitions
+from hoap3_walk.bag.tf import TF_TYPE, TfGenerator, Transform, encode_tf_message
+from hoap3_walk.bag.writer import BagWriter
 from hoap3_walk.model.kinematics import RobotModel
+from hoap3_walk.model.urdf import UrdfError, parse_urdf
 from hoap3_walk.parameter_spec import ParameterSpec
+from hoap3_walk.resources import urdf_path
+from hoap3_walk.throttle import LogThrottle
 
 RECORDING = "read at the start, it holds for the whole recording"
 TF_TOPIC = "/tf"
@@ -172,3 +196,225 @@ class RecordedTf:
         """The warnings since the last call (key, text, period s: log each key at most once a period)."""
         taken, self.warnings = self.warnings, []
         return taken
+
+
+def default_output(now: float | None = None) -> Path:
+    """runs/<local time YYYYmmdd-HHMMSS>/run.mcap, relative to the working directory."""
+    return Path("runs") / time.strftime("%Y%m%d-%H%M%S", time.localtime(now)) / "run.mcap"
+
+
+def open_writer(values: dict[str, Any]) -> BagWriter:
+    """The recording's file by the recorder's parameter values (`output`, `flush_period`, `compression`, ...).
+
+    ValueError for an unknown compression; BagWriteError for an output that cannot be written.
+    """
+    return BagWriter(
+        values["output"] or default_output(),
+        definitions=MessageDefinitions(extra={TF_TYPE: TF_MESSAGE_DEFINITION}),
+        flush_period=values["flush_period"],
+        compression=compression_of(values["compression"]),
+        overwrite=values["overwrite"],
+    )
+
+
+def recorded_tf(urdf: str) -> tuple[RecordedTf | None, str | None]:
+    """The /tf of the robot model of `urdf` (empty: the packaged HOAP-3), or (None, the error to log)."""
+    try:
+        model = RobotModel.from_urdf(urdf or urdf_path())
+    except (UrdfError, OSError) as error:
+        return None, f"no /tf: cannot load the robot model: {error}"
+    return RecordedTf(tf_generator(model)), None
+
+
+@dataclass(frozen=True)
+class TfSources:
+    """The recorded topics /tf is made from (resolved names), and the kind of input each gives."""
+
+    joint_states: str
+    robot_pose: str
+    description: str
+
+    def kind(self, topic: str) -> str | None:
+        """The input `topic` gives /tf: joint_states, robot_pose or description; None when it gives none."""
+        kinds = {self.joint_states: "joint_states", self.robot_pose: "robot_pose", self.description: "description"}
+        return kinds.get(topic)
+
+
+@dataclass(frozen=True)
+class NewTopic:
+    """A topic discovery added to the file: the node subscribes to it with a QoS matching `offered`."""
+
+    name: str
+    type: str
+    cls: Any  # its message class
+    offered: list[QosProfile]
+
+
+@dataclass
+class RecordingOut:
+    """What a call asks the node to do: log `lines` ((level, text), in order), subscribe to `topics`.
+
+    `failed`: the write error that has just ended the recording (said once).
+    """
+
+    lines: list[tuple[str, str]] = field(default_factory=list)  # level: "info", "warning" or "error"
+    topics: list[NewTopic] = field(default_factory=list)
+    failed: BagError | None = None
+
+
+class Recording:
+    """One recording: `writer`'s file, its topics chosen by `choice`, /tf by `tf` (None: no /tf).
+
+    `decode(kind, data)` turns the CDR bytes of a /tf source (`TfSources.kind`) into plain values: for
+    "joint_states" (names, positions (rad), stamp (sec, nanosec)), for "robot_pose" (frame_id, position
+    (m), orientation quaternion (x, y, z, w), stamp), for "description" the URDF text. A write error
+    (full disk...) ends the recording: nothing more is written, and `close` says so.
+    """
+
+    TF_WARNING_PERIOD = 5.0  # s (wall) between two lines of one /tf warning, unless it says its own
+
+    def __init__(
+        self,
+        writer: BagWriter,
+        tf: RecordedTf | None,
+        choice: TopicChoice,
+        sources: TfSources,
+        decode: Callable[[str, bytes], Any],
+    ) -> None:
+        self.writer, self.tf, self.choice, self.sources, self.decode = writer, tf, choice, sources, decode
+        self.error: BagError | None = None
+        self.throttle = LogThrottle(period=self.TF_WARNING_PERIOD)  # bad input must not flood the log
+        if tf is not None:
+            writer.add_topic(TF_TOPIC, TF_TYPE, [TF_QOS])
+            writer.add_topic(TF_STATIC_TOPIC, TF_TYPE, [TF_STATIC_QOS])
+
+    def discover(
+        self,
+        graph: Iterable[tuple[str, Sequence[str]]],
+        offers: Callable[[str], tuple[list[QosProfile], str]],
+        load_class: Callable[[str], Any],
+    ) -> RecordingOut:
+        """Add the topics of `graph` ((name, types)) that are to be recorded and have a publisher now.
+
+        `offers(name)`: the QoS its publishers offer and the type hash of the first (none: look again
+        later); `load_class(type)`: its message class (ImportError or AttributeError: not installed, the
+        topic is ignored for good, as one with a bad schema is). A write error ends the recording.
+        """
+        out = RecordingOut()
+        if self.error is not None:
+            return out
+        for name, types in graph:
+            if not self.choice.wanted(name):
+                continue
+            reason = self.choice.reason_to_ignore(name, types)
+            if reason:
+                out.lines.append(("warning", self.choice.ignore(name, reason)))
+                continue
+            offered, type_hash = offers(name)
+            if not offered:
+                continue  # only subscribers so far: look again later
+            try:
+                cls = load_class(types[0])
+                self.writer.add_topic(name, types[0], offered, type_hash)
+            except (ImportError, AttributeError) as error:
+                out.lines.append(
+                    ("warning", self.choice.ignore(name, f"its type {types[0]} is not installed ({error})"))
+                )
+                continue
+            except SchemaError as error:
+                out.lines.append(("warning", self.choice.ignore(name, str(error))))
+                continue
+            except BagWriteError as error:
+                self._fail(error, out)
+                return out
+            self.choice.recording.add(name)
+            out.topics.append(NewTopic(name, types[0], cls, offered))
+            out.lines.append(("info", f"recording {name} [{types[0]}]"))
+        return out
+
+    def on_message(self, topic: str, data: bytes, info: Mapping[str, Any], now_ns: int, wall: float) -> RecordingOut:
+        """Write a recorded message (its CDR `data`, rclpy's message `info`) and the /tf it makes.
+
+        Log time: `received_timestamp` (ns; `now_ns`, the wall clock, when missing); publish time:
+        `source_timestamp` (else the log time); sequence: `publication_sequence_number`. /tf warnings are
+        rate-limited on the wall time `wall` (s).
+        """
+        out = RecordingOut()
+        if self.error is not None:
+            return out
+        log_time = info.get("received_timestamp") or now_ns
+        publish_time = info.get("source_timestamp") or log_time
+        try:
+            self.writer.write(topic, data, log_time, publish_time, info.get("publication_sequence_number") or 0)
+            if self.tf is not None:
+                for write in self._tf_writes(self.tf, topic, data, out):
+                    self.writer.write(write.topic, encode_tf_message(write.transforms), log_time, publish_time)
+                for key, text, period in self.tf.take_warnings():
+                    if self.throttle.admit(key, wall, period):
+                        out.lines.append(("warning", text))
+        except BagWriteError as error:
+            self._fail(error, out)
+        return out
+
+    def _tf_writes(self, tf: RecordedTf, topic: str, data: bytes, out: RecordingOut) -> list[TfWrite]:
+        """The /tf and /tf_static messages a recorded message makes (decoded only for the /tf sources)."""
+        kind = self.sources.kind(topic)
+        if kind == "joint_states":
+            names, positions, stamp = self.decode(kind, data)
+            return tf.on_joint_states(names, positions, stamp)
+        if kind == "robot_pose":
+            frame_id, position, orientation, stamp = self.decode(kind, data)
+            return tf.on_robot_pose(frame_id, position, orientation, stamp)
+        if kind == "description":
+            line = tf.on_description(self.decode(kind, data), self._model_of_description)
+            if line:
+                out.lines.append(("info", line))
+        return []
+
+    def _model_of_description(self, text: str) -> tuple[TfGenerator, str]:
+        model = RobotModel(parse_urdf(text, self.sources.description))
+        return tf_generator(model), model.urdf.name
+
+    def tick(self) -> RecordingOut:
+        """The periodic look at the file: flush when due (see `BagWriter.tick`)."""
+        out = RecordingOut()
+        if self.error is None:
+            try:
+                self.writer.tick()
+            except BagWriteError as error:
+                self._fail(error, out)
+        return out
+
+    def _fail(self, error: BagWriteError, out: RecordingOut) -> None:
+        """Stop recording on a write error (full disk...): one clear message, and the node ends."""
+        if self.error is None:
+            self.error = error
+            out.lines.append(("error", f"recording stopped: {error}"))
+            out.failed = error
+
+    def close(self) -> tuple[int, RecordingOut]:
+        """Finish the file (metadata, summary, footer); the exit status (0, or 1 after an error) and the summary.
+
+        After a write error the file is left without a footer: its complete chunks read as a truncated file.
+        """
+        out = RecordingOut()
+        if not self.writer.closed:
+            try:
+                self.writer.close()
+            except BagWriteError as error:
+                if self.error is None:
+                    self.error = error
+                    out.lines.append(("error", f"cannot finish the recording: {error}"))
+        counts = {name: t.count for name, t in self.writer.topics.items()}
+        summary = f"{sum(counts.values())} messages on {len(counts)} topics to {self.writer.path}"
+        if self.error is None:
+            out.lines.append(("info", f"wrote {summary}"))
+            return 0, out
+        out.lines.append(
+            (
+                "error",
+                f"recording failed after {summary}; the file has no footer: its complete "
+                "chunks can be read as a truncated file",
+            )
+        )
+        return 1, out

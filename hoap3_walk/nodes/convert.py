@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3, WrenchStamped
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import ColorRGBA
+from std_msgs.msg import ColorRGBA, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -184,3 +187,22 @@ def plan_markers(result: PlanResult, mesh: NavMesh, frame_id: str, time: Time) -
         line.points = [Point(x=x, y=y, z=0.01) for x, y in result.path.tolist()]
         out.markers.append(line)
     return out
+
+
+TF_SOURCE_TYPES = {"joint_states": JointState, "robot_pose": PoseStamped, "description": String}
+
+
+def tf_source_of(kind: str, data: bytes) -> Any:
+    """The plain values of a recorded /tf source message of `kind` (its CDR `data`), for the recorder's /tf.
+
+    joint_states: (names, positions (rad), stamp (sec, nanosec)); robot_pose: (frame_id, position (m),
+    orientation (x, y, z, w), stamp); description: the URDF text. See `hoap3_walk.bag.recording.Recording`.
+    """
+    msg = deserialize_message(data, TF_SOURCE_TYPES[kind])
+    if kind == "description":
+        return msg.data
+    stamp = (int(msg.header.stamp.sec), int(msg.header.stamp.nanosec))
+    if kind == "joint_states":
+        return msg.name, msg.position, stamp
+    p, q = msg.pose.position, msg.pose.orientation
+    return msg.header.frame_id, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w), stamp

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
+from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
@@ -48,3 +49,17 @@ def log_lines(node: Node, out: object) -> None:
         logger.warning(line)
     for line in getattr(out, "errors", ()):
         logger.error(line)
+
+
+def log_in_order(logger: Any, lines: Iterable[tuple[str, str]]) -> None:
+    """Log (level, text) lines in their order; level "info", "warning" or "error".
+
+    One call site per level: rclpy refuses a call site whose severity changes from one call to the next.
+    """
+    for level, line in lines:
+        if level == "info":
+            logger.info(line)
+        elif level == "warning":
+            logger.warning(line)
+        else:
+            logger.error(line)

@@ -7,17 +7,11 @@ as rosbag2 adapts. New topics are found by polling `get_topic_names_and_types()`
 `discovery_period`. The file is written by `hoap3_walk.bag.writer.BagWriter` (see there: chunks flushed
 every `flush_period`, the rosbag2 metadata record at close).
 
-Times: log time = the DDS reception time and publish time = the DDS source timestamp of each message
-(the `received_timestamp` / `source_timestamp` of rclpy's message info), both on the wall clock, as
-`ros2 bag record` does by default. Simulated time is in the recorded `/clock` and in the header stamps.
-
-It also writes `/tf` and `/tf_static` (tf2_msgs/TFMessage, which cannot be published live: there is no
-tf2_msgs wheel) so that Foxglove can draw the robot from `robot_description`: each `joint_states`
-message becomes one `/tf` message of every movable joint (forward kinematics of
-`hoap3_walk.model.kinematics.RobotModel`, the packaged URDF or the recorded `robot_description`), each
-`tracking/robot_pose` (in `map`) becomes `odom -> base_link`, and the fixed joints plus an identity
-`map -> odom` go to `/tf_static` (transient local, depth 1). Their stamps are the source messages'
-header stamps; their log and publish times those of the source message.
+Log and publish times are the DDS reception and source times, on the wall clock, as `ros2 bag record`
+does by default; simulated time is in the recorded `/clock` and in the header stamps. The recorder also
+writes `/tf` and `/tf_static` from `joint_states`, `tracking/robot_pose` and `robot_description`, so that
+Foxglove can draw the robot. Both, with what it records and how a write error ends it:
+`hoap3_walk.bag.recording.Recording`, which this node wires to the graph.
 
 The recorded subscriptions are not waited on by the executor: every `drain_period` (steady clock) the
 recorder takes whatever each one holds, message info included (DDS times and sequence numbers). The
@@ -35,56 +29,35 @@ from __future__ import annotations
 import functools
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import rclpy
-from geometry_msgs.msg import PoseStamped
 from rclpy.callback_groups import CallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import NameValidationException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
-from sensor_msgs.msg import JointState
-from std_msgs.msg import String
 
-from hoap3_walk.bag.errors import BagError, BagWriteError, SchemaError
-from hoap3_walk.bag.qos import TF_QOS, TF_STATIC_QOS
+from hoap3_walk.bag.errors import BagError
+from hoap3_walk.bag.qos import QosProfile as RecordedQos
 from hoap3_walk.bag.recording import (
     RECORDER_PARAMETERS,
-    TF_STATIC_TOPIC,
-    TF_TOPIC,
-    RecordedTf,
-    TfWrite,
+    Recording,
+    RecordingOut,
+    TfSources,
     TopicChoice,
-    compression_of,
-    tf_generator,
+    open_writer,
+    recorded_tf,
 )
-from hoap3_walk.bag.schema import TF_MESSAGE_DEFINITION, MessageDefinitions
-from hoap3_walk.bag.tf import TF_TYPE, TfGenerator, encode_tf_message
-from hoap3_walk.bag.writer import BagWriter
-from hoap3_walk.model.kinematics import RobotModel
-from hoap3_walk.model.urdf import UrdfError, parse_urdf
-from hoap3_walk.nodes.diagnostics import publish_diagnostics
+from hoap3_walk.nodes.convert import tf_source_of
+from hoap3_walk.nodes.diagnostics import log_in_order, publish_diagnostics
 from hoap3_walk.nodes.params import declare_all
 from hoap3_walk.nodes.qos import message_class, request_qos, to_core_qos
 from hoap3_walk.nodes.run import START_ERRORS, run
 from hoap3_walk.progress import counter
-from hoap3_walk.resources import urdf_path
-from hoap3_walk.throttle import LogThrottle
-
-
-def default_output(now: float | None = None) -> Path:
-    """runs/<local time YYYYmmdd-HHMMSS>/run.mcap, relative to the working directory."""
-    return Path("runs") / time.strftime("%Y%m%d-%H%M%S", time.localtime(now)) / "run.mcap"
-
-
-def _stamp(header: Any) -> tuple[int, int]:
-    return (int(header.stamp.sec), int(header.stamp.nanosec))
 
 
 class DrainedGroup(CallbackGroup):
@@ -109,131 +82,64 @@ class Recorder(Node):
         super().__init__("recorder", **kwargs)
         values = declare_all(self, RECORDER_PARAMETERS)
         self.queue_depth = values["queue_depth"]
-        self.joint_states_topic = self.resolve_topic_name("joint_states")
-        self.pose_topic = self.resolve_topic_name("tracking/robot_pose")
-        self.description_topic = self.resolve_topic_name("robot_description")
-        compression = compression_of(values["compression"])  # ValueError: the node does not start
-        definitions = MessageDefinitions(extra={TF_TYPE: TF_MESSAGE_DEFINITION})
-        self.writer = BagWriter(
-            values["output"] or default_output(),
-            definitions=definitions,
-            flush_period=values["flush_period"],
-            compression=compression,
-            overwrite=values["overwrite"],
-        )
+        writer = open_writer(values)  # ValueError for a bad compression, BagError: the node does not start
         self.failed: Future = Future()
-        self.error: BagError | None = None
         self._recorded: dict[str, Any] = {}
-        self._throttle = LogThrottle(period=5.0)
-        self._tf = self._load_model(values["urdf"]) if values["tf"] else None
-        if self._tf is not None:
-            self.writer.add_topic(TF_TOPIC, TF_TYPE, [TF_QOS])
-            self.writer.add_topic(TF_STATIC_TOPIC, TF_TYPE, [TF_STATIC_QOS])
-        self.choice = TopicChoice(
+        tf, problem = recorded_tf(values["urdf"]) if values["tf"] else (None, None)
+        if problem:
+            self.get_logger().error(problem)
+        choice = TopicChoice(
             selected=self._names(values["topics"]),
             excluded=self._names(values["exclude"]),
             include_hidden=values["include_hidden"],
-            writes_tf=self._tf is not None,
+            writes_tf=tf is not None,
             is_hidden=topic_or_service_is_hidden,
         )
+        names = (self.resolve_topic_name(n) for n in ("joint_states", "tracking/robot_pose", "robot_description"))
+        self.recording = Recording(writer, tf, choice, TfSources(*names), tf_source_of)
         self._undrained = DrainedGroup()
         self.create_timer(values["discovery_period"], self._discover)
         self.create_timer(min(values["flush_period"], 0.25), self._tick)
         self.create_timer(values["drain_period"], self._drain, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        publish_diagnostics(self, self.writer.health)
-        self.get_logger().info(f"recording to {self.writer.path} ({self.writer.compression or 'no'} compression)")
+        publish_diagnostics(self, writer.health)
+        self.get_logger().info(f"recording to {writer.path} ({writer.compression or 'no'} compression)")
         self._bar = counter(desc="recorded", enabled=True) if values["progress"] else None
         self._discover()
 
-    # -- set-up helpers ----------------------------------------------------------------------------
     def _names(self, names: list[str] | None) -> set[str]:
         return {self.resolve_topic_name(n) for n in names or [] if n}
 
-    def _load_model(self, urdf: str) -> RecordedTf | None:
-        try:
-            model = RobotModel.from_urdf(urdf or urdf_path())
-        except (UrdfError, OSError) as error:
-            self.get_logger().error(f"no /tf: cannot load the robot model: {error}")
-            return None
-        return RecordedTf(tf_generator(model))
-
-    def _model_of_description(self, text: str) -> tuple[TfGenerator, str]:
-        model = RobotModel(parse_urdf(text, self.description_topic))
-        return tf_generator(model), model.urdf.name
+    def _act(self, out: RecordingOut, logger: Any = None) -> None:
+        """Log the lines of `out` in order (on `logger`, default the node's); a write error ends the node."""
+        log_in_order(logger or self.get_logger(), out.lines)
+        if out.failed is not None:
+            self.failed.set_result(out.failed)
 
     # -- discovery ------------------------------------------------------------------------------------
     def _discover(self) -> None:
-        if self.error is not None:
-            return
-        for name, types in self.get_topic_names_and_types():
-            if not self.choice.wanted(name):
-                continue
-            reason = self.choice.reason_to_ignore(name, types)
-            if reason:
-                self.get_logger().warning(self.choice.ignore(name, reason))
-                continue
-            publishers = self.get_publishers_info_by_topic(name)
-            if not publishers:
-                continue  # only subscribers so far: look again later
-            try:
-                cls = message_class(types[0])
-                offered = [to_core_qos(p.qos_profile) for p in publishers]
-                self.writer.add_topic(name, types[0], offered, str(publishers[0].topic_type_hash))
-            except (ImportError, AttributeError) as error:
-                self.get_logger().warning(self.choice.ignore(name, f"its type {types[0]} is not installed ({error})"))
-                continue
-            except SchemaError as error:
-                self.get_logger().warning(self.choice.ignore(name, str(error)))
-                continue
-            except BagWriteError as error:
-                self._fail(error)
-                return
-            self.choice.recording.add(name)
-            self._recorded[name] = self.create_subscription(
-                cls,
-                name,
-                functools.partial(self._on_message, name),
-                request_qos(offered, self.queue_depth),
+        """Subscribe to the topics to record that appeared (see `Recording.discover`)."""
+        out = self.recording.discover(self.get_topic_names_and_types(), self._offers, message_class)
+        for topic in out.topics:
+            self._recorded[topic.name] = self.create_subscription(
+                topic.cls,
+                topic.name,
+                functools.partial(self._on_message, topic.name),
+                request_qos(topic.offered, self.queue_depth),
                 raw=True,
                 callback_group=self._undrained,
                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
             )
-            self.get_logger().info(f"recording {name} [{types[0]}]")
+        self._act(out)
+
+    def _offers(self, name: str) -> tuple[list[RecordedQos], str]:
+        """The QoS the publishers of `name` offer, and the type hash of the first."""
+        publishers = self.get_publishers_info_by_topic(name)
+        type_hash = str(publishers[0].topic_type_hash) if publishers else ""
+        return [to_core_qos(p.qos_profile) for p in publishers], type_hash
 
     # -- recording -----------------------------------------------------------------------------------
     def _on_message(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
-        if self.error is not None:
-            return
-        log_time = info.get("received_timestamp") or time.time_ns()
-        publish_time = info.get("source_timestamp") or log_time
-        try:
-            self.writer.write(topic, data, log_time, publish_time, info.get("publication_sequence_number") or 0)
-            if self._tf is not None:
-                for write in self._tf_writes(topic, data):
-                    self.writer.write(write.topic, encode_tf_message(write.transforms), log_time, publish_time)
-                for key, text, period in self._tf.take_warnings():  # bad input must not flood the log
-                    if self._throttle.admit(key, time.monotonic(), period):
-                        self.get_logger().warning(text)
-        except BagWriteError as error:
-            self._fail(error)
-
-    def _tf_writes(self, topic: str, data: bytes) -> list[TfWrite]:
-        """The /tf and /tf_static messages a recorded message makes (deserialized only for these topics)."""
-        assert self._tf is not None
-        if topic == self.joint_states_topic:
-            joints = deserialize_message(data, JointState)
-            return self._tf.on_joint_states(joints.name, joints.position, _stamp(joints.header))
-        if topic == self.pose_topic:
-            pose = deserialize_message(data, PoseStamped)
-            p, q = pose.pose.position, pose.pose.orientation
-            return self._tf.on_robot_pose(
-                pose.header.frame_id, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w), _stamp(pose.header)
-            )
-        if topic == self.description_topic:
-            line = self._tf.on_description(deserialize_message(data, String).data, self._model_of_description)
-            if line:
-                self.get_logger().info(line)
-        return []
+        self._act(self.recording.on_message(topic, data, info, time.time_ns(), time.monotonic()))
 
     def _drain(self) -> None:
         """Take every message waiting in the recorded subscriptions, with its info, and write it."""
@@ -248,22 +154,12 @@ class Recorder(Node):
                 self._on_message(name, *taken)
 
     def _tick(self) -> None:
-        if self.error is None:
-            try:
-                self.writer.tick()
-            except BagWriteError as error:
-                self._fail(error)
+        self._act(self.recording.tick())
         if self._bar is not None:
-            self._bar.n = sum(t.count for t in self.writer.topics.values())
-            self._bar.set_postfix_str(f"{len(self.writer.topics)} topics", refresh=False)
+            writer = self.recording.writer
+            self._bar.n = writer.message_count
+            self._bar.set_postfix_str(f"{len(writer.topics)} topics", refresh=False)
             self._bar.refresh()
-
-    def _fail(self, error: BagWriteError) -> None:
-        """Stop recording on a write error (full disk...): one clear message, then the node ends."""
-        if self.error is None:
-            self.error = error
-            self.get_logger().error(f"recording stopped: {error}")
-            self.failed.set_result(error)
 
     def close(self) -> int:
         """Write what the subscriptions still hold, finish the file (metadata, summary, footer).
@@ -271,27 +167,13 @@ class Recorder(Node):
         Returns the exit status: 0, or 1 after an error. The last drain takes what arrived since the
         previous one (up to `drain_period`, more under load): a Ctrl-C must not lose what was received.
         """
-        if not self.writer.closed:
-            if self.error is None:
-                self._drain()
-            try:
-                self.writer.close()
-            except BagWriteError as error:
-                if self.error is None:
-                    self.error = error
-                    self._final_logger().error(f"cannot finish the recording: {error}")
+        if not self.recording.writer.closed and self.recording.error is None:
+            self._drain()
+        status, out = self.recording.close()
         if self._bar is not None:
             self._bar.close()
-        counts = {name: t.count for name, t in self.writer.topics.items()}
-        summary = f"{sum(counts.values())} messages on {len(counts)} topics to {self.writer.path}"
-        if self.error is None:
-            self._final_logger().info(f"wrote {summary}")
-            return 0
-        self._final_logger().error(
-            f"recording failed after {summary}; the file has no footer: its complete "
-            "chunks can be read as a truncated file"
-        )
-        return 1
+        self._act(out, self._final_logger())
+        return status
 
     def _final_logger(self) -> Any:
         """The node's logger, or after shutdown (SIGTERM) a console-only one: /rosout is gone by then."""
