@@ -1,17 +1,24 @@
 """foxglove_bridge's core: which topics become channels (with rosbag2's schemas), QoS, client channels."""
 
+from types import SimpleNamespace
+
 import pytest
 
 from hoap3_walk.bag.qos import QosProfile
 from hoap3_walk.bag.schema import TF_MESSAGE_DEFINITION, MessageDefinitions
+from hoap3_walk.diagnostics import Level
 from hoap3_walk.live.bridge import (
     MAX_CLIENT_MESSAGE,
+    BridgeClients,
     BridgeTopics,
     ClientAdvertisement,
     ClientChannels,
+    ServerEvents,
     Subscribers,
+    TimeBroadcast,
     TopicOffer,
     client_message_problem,
+    log_time,
     request_qos,
 )
 
@@ -137,3 +144,88 @@ def test_client_message_bytes_are_checked(data, reason):
 def test_plain_cdr_passes_the_byte_check():
     assert client_message_problem(b"\x00\x01\x00\x00\x01\x00\x00\x00") is None
     assert client_message_problem(b"\x00\x00\x00\x00") is None
+
+
+# -- the clients' side: the server's events, applied in order -------------------------------------------
+
+CDR = b"\x00\x01\x00\x00" + bytes(8)
+GOAL = ClientAdvertisement(1, 5, "/goal_pose", "geometry_msgs/msg/PoseStamped")
+
+
+def client(number: int) -> SimpleNamespace:
+    return SimpleNamespace(id=number)
+
+
+def test_the_servers_reports_are_queued_and_taken_in_order_at_most_a_limit_at_a_time():
+    events = ServerEvents()
+    events.on_subscribe(client(1), SimpleNamespace(topic="/tf"))
+    events.on_client_advertise(
+        client(1), SimpleNamespace(id=5, topic="/goal_pose", encoding="cdr", schema_name="geometry_msgs/PoseStamped")
+    )
+    events.on_message_data(client(1), 5, memoryview(CDR))
+    events.on_client_unadvertise(client(1), 5)
+    events.on_unsubscribe(client(1), SimpleNamespace(topic="/tf"))
+    first = events.take(3)
+    assert first == [
+        ("subscribe", 1, "/tf"),
+        ("advertise", 1, 5, "/goal_pose", "cdr", "geometry_msgs/PoseStamped"),
+        ("message", 1, 5, CDR),
+    ]
+    assert type(first[2][3]) is bytes  # copied out of the server's buffer
+    assert events.take(10) == [("unadvertise", 1, 5), ("unsubscribe", 1, "/tf")] and events.take(10) == []
+
+
+def test_client_events_say_what_to_do_in_their_order():
+    clients = BridgeClients()
+    out = clients.apply(
+        [
+            ("subscribe", 1, "/tf"),
+            ("advertise", 1, 5, "/goal_pose", "cdr", "geometry_msgs/PoseStamped"),
+            ("message", 1, 5, CDR),
+            ("message", 1, 5, b"{}"),
+            ("message", 2, 5, CDR),
+            ("advertise", 1, 6, "/x", "json", "std_msgs/msg/String"),
+            ("unadvertise", 1, 5),
+        ],
+        graph,
+        installed,
+    )
+    assert out.resubscribe and clients.subscribers.wanted() == {"/tf"}
+    assert out.actions == [
+        ("publisher", GOAL),
+        ("message", GOAL, CDR),
+        ("refuse", f"client 1's message on /goal_pose refused: {client_message_problem(b'{}')}"),
+        ("refuse", "client 2 sent on channel 5, which it did not advertise (or was refused)"),
+        ("refuse", "client channel '/x': encoding 'json' is not supported (only cdr)"),
+        ("drop", "/goal_pose"),
+    ]
+    # only advertisements and messages: the subscriptions did not change
+    assert not clients.apply(
+        [("advertise", 1, 7, "/goal_pose", "cdr", "geometry_msgs/PoseStamped")], graph, installed
+    ).resubscribe
+
+
+def test_a_publisher_is_dropped_only_when_no_client_channel_publishes_on_its_topic():
+    clients = BridgeClients()
+    both = [("advertise", c, 5, "/goal_pose", "cdr", "geometry_msgs/PoseStamped") for c in (1, 2)]
+    assert [kind for kind, _ in clients.apply(both, graph, installed).actions] == ["publisher", "publisher"]
+    assert clients.apply([("unadvertise", 1, 5)], graph, installed).actions == []  # client 2 still publishes
+    assert clients.apply([("unadvertise", 2, 5)], graph, installed).actions == [("drop", "/goal_pose")]
+    assert clients.apply([("unadvertise", 2, 5)], graph, installed).actions == []  # already gone
+
+
+def test_refusals_are_reported_once_per_period_per_reason_and_the_health_counts_the_subscribed_topics():
+    clients = BridgeClients(refusal_period=2.0)
+    assert clients.admit("bad", 10.0) and not clients.admit("bad", 11.0) and clients.admit("other", 11.0)
+    assert clients.admit("bad", 12.0)
+    clients.apply([("subscribe", 1, "/tf"), ("subscribe", 2, "/tf"), ("subscribe", 2, "/clock")], graph, installed)
+    health = clients.health("ws://127.0.0.1:8765")
+    assert health.level is Level.OK and health.message == "serving ws://127.0.0.1:8765"
+    assert health.values == {"topics_subscribed": "2"}
+
+
+def test_messages_go_out_at_the_graphs_time_and_the_server_time_is_said_once_per_value():
+    assert log_time(5_000, 99) == 5_000 and log_time(0, 99) == 99  # before /clock: the wall clock
+    broadcast = TimeBroadcast()
+    assert not broadcast.due(0)  # the graph has no time yet
+    assert broadcast.due(1_000) and not broadcast.due(1_000) and broadcast.due(2_000) and broadcast.last == 2_000

@@ -12,6 +12,12 @@ Plain Python: the node feeds it what ROS discovery and the Foxglove server repor
 - `ClientChannels`: what clients advertise to publish (the Foxglove app's goal tool sends
   geometry_msgs/PoseStamped on `/goal_pose`, CDR), checked: CDR encoding only, a ROS message type name,
   a valid topic name, the type the graph already uses on that topic, a bounded number per client.
+- `ServerEvents` queues what the Foxglove server reports from its own threads; `BridgeClients` applies
+  those events in the node's thread, in their order, and says what to do: sync the ROS subscriptions,
+  have or drop a publisher, publish a client's message (its bytes checked), or tell the clients of a
+  refusal (rate-limited per reason).
+- Time: messages are logged, and the server's time broadcast, at the graph's (simulated) time
+  (`log_time`, `TimeBroadcast`).
 
 QoS: a subscription asks for what every publisher offers (reliable only if all are, transient local only if
 all are), as rosbag2 and ros2cli do; see `request_qos`.
@@ -19,14 +25,18 @@ all are), as rosbag2 and ros2cli do; see `request_qos`.
 
 from __future__ import annotations
 
+import queue
 import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from typing import Any
 
 from hoap3_walk.bag.errors import SchemaError
 from hoap3_walk.bag.qos import QosProfile
 from hoap3_walk.bag.schema import MessageDefinitions, full_type_name
+from hoap3_walk.diagnostics import Health, Level
 from hoap3_walk.parameter_spec import ParameterSpec
+from hoap3_walk.throttle import LogThrottle
 
 SCHEMA_ENCODING = "ros2msg"
 MESSAGE_ENCODING = "cdr"
@@ -228,6 +238,144 @@ def client_message_problem(data: bytes) -> str | None:
     if data[0] != 0 or data[1] not in (0, 1):
         return f"the CDR encapsulation header {data[:4].hex()} is not plain CDR (00 00 or 00 01)"
     return None
+
+
+REFUSAL_LOG_PERIOD = 2.0  # s (wall) between two reports of one refusal reason
+
+
+class ServerEvents:
+    """The Foxglove server's listener: it only queues what happened, for the node's thread to `take`."""
+
+    def __init__(self) -> None:
+        self.events: queue.SimpleQueue[tuple[Any, ...]] = queue.SimpleQueue()
+
+    def on_subscribe(self, client: Any, channel: Any) -> None:
+        """A client subscribed to a channel."""
+        self.events.put(("subscribe", client.id, channel.topic))
+
+    def on_unsubscribe(self, client: Any, channel: Any) -> None:
+        """A client unsubscribed, disconnected, or the channel was removed."""
+        self.events.put(("unsubscribe", client.id, channel.topic))
+
+    def on_client_advertise(self, client: Any, channel: Any) -> None:
+        """A client advertised a channel to publish on."""
+        self.events.put(("advertise", client.id, channel.id, channel.topic, channel.encoding, channel.schema_name))
+
+    def on_client_unadvertise(self, client: Any, client_channel_id: int) -> None:
+        """A client took a channel back (or disconnected)."""
+        self.events.put(("unadvertise", client.id, client_channel_id))
+
+    def on_message_data(self, client: Any, client_channel_id: int, data: bytes) -> None:
+        """A client sent a message."""
+        self.events.put(("message", client.id, client_channel_id, bytes(data)))
+
+    def take(self, limit: int) -> list[tuple[Any, ...]]:
+        """The events queued since the last call, oldest first, at most `limit` (the rest stay for the next)."""
+        taken: list[tuple[Any, ...]] = []
+        while len(taken) < limit:
+            try:
+                taken.append(self.events.get_nowait())
+            except queue.Empty:
+                break
+        return taken
+
+
+@dataclass
+class ClientsOut:
+    """What a turn of the server's events asks of the node, `actions` in order.
+
+    ("publisher", ClientAdvertisement): have a ROS publisher for its topic and type; ("drop", topic):
+    nobody publishes on it any more, drop its publisher; ("message", ClientAdvertisement, data): decode
+    the checked CDR bytes as its type and publish them; ("refuse", reason): log it and tell the clients
+    (if `BridgeClients.admit` lets it through).
+    `resubscribe`: the topics clients subscribe to may have changed.
+    """
+
+    actions: list[tuple[Any, ...]] = field(default_factory=list)
+    resubscribe: bool = False
+
+
+class BridgeClients:
+    """The Foxglove clients' side of the bridge: what they subscribe to and publish, and what is refused."""
+
+    def __init__(self, max_per_client: int = MAX_CLIENT_CHANNELS, refusal_period: float = REFUSAL_LOG_PERIOD) -> None:
+        self.subscribers = Subscribers()
+        self.channels = ClientChannels(max_per_client)
+        self.throttle = LogThrottle(period=refusal_period)
+
+    def health(self, url: str) -> Health:
+        """The bridge's status: serving `url`, with how many topics clients subscribe to."""
+        return Health(Level.OK, f"serving {url}", {"topics_subscribed": str(len(self.subscribers.wanted()))})
+
+    def admit(self, reason: str, wall: float) -> bool:
+        """Whether to report refusal `reason` at wall time `wall` (s): once per period per reason."""
+        return self.throttle.admit(reason, wall)
+
+    def apply(
+        self,
+        events: Iterable[tuple[Any, ...]],
+        graph_types: Callable[[str], list[str]],
+        installed: Callable[[str], bool],
+    ) -> ClientsOut:
+        """Apply `ServerEvents` events in order; see `ClientChannels.advertise` for the two look-ups.
+
+        A refusal is reported only if `admit` lets it through when the node comes to it (with the
+        refusals the node makes itself, a message that does not decode, in their order).
+        """
+        out = ClientsOut()
+        for kind, client, *rest in events:
+            if kind == "subscribe":
+                self.subscribers.subscribe(client, rest[0])
+                out.resubscribe = True
+            elif kind == "unsubscribe":
+                self.subscribers.unsubscribe(client, rest[0])
+                out.resubscribe = True
+            elif kind == "advertise":
+                result = self.channels.advertise(client, *rest, graph_types, installed)
+                out.actions.append(("publisher", result) if not isinstance(result, str) else ("refuse", result))
+            elif kind == "unadvertise":
+                gone = self.channels.unadvertise(client, rest[0])
+                if gone is not None and gone.topic not in self.channels.topics():
+                    out.actions.append(("drop", gone.topic))
+            elif kind == "message":
+                self._message(client, rest[0], rest[1], out)
+        return out
+
+    def _message(self, client: int, channel: int, data: bytes, out: ClientsOut) -> None:
+        target = self.channels.target(client, channel)
+        if target is None:
+            reason = f"client {client} sent on channel {channel}, which it did not advertise (or was refused)"
+            out.actions.append(("refuse", reason))
+            return
+        problem = client_message_problem(data)
+        if problem is not None:
+            out.actions.append(("refuse", refused_message(client, target, problem)))
+            return
+        out.actions.append(("message", target, data))
+
+
+def refused_message(client: int, target: ClientAdvertisement, problem: str) -> str:
+    """The refusal of client `client`'s message on `target`'s topic, for `problem`."""
+    return f"client {client}'s message on {target.topic} refused: {problem}"
+
+
+def log_time(graph_ns: int, wall_ns: int) -> int:
+    """The log time (ns) of a forwarded message: the graph's time, or the wall clock before it has one."""
+    return graph_ns if graph_ns > 0 else wall_ns
+
+
+@dataclass
+class TimeBroadcast:
+    """The server's time follows the graph's: broadcast each new time, none before the graph has one."""
+
+    last: int = -1  # ns
+
+    def due(self, graph_ns: int) -> bool:
+        """Whether to broadcast `graph_ns` (ns) now; it then counts as said."""
+        if graph_ns > 0 and graph_ns != self.last:
+            self.last = graph_ns
+            return True
+        return False
 
 
 BRIDGE_PARAMETERS: tuple[ParameterSpec, ...] = (

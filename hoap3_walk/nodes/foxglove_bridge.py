@@ -21,66 +21,34 @@ applies in its executor's thread.
 from __future__ import annotations
 
 import functools
-import queue
 import sys
 import time
 from typing import Any
 
-import foxglove
-from foxglove import Channel, Schema
-from foxglove.websocket import Capability
+from foxglove import Channel
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from hoap3_walk.bag.schema import MessageDefinitions
-from hoap3_walk.diagnostics import Health, Level
 from hoap3_walk.live.bridge import (
     BRIDGE_PARAMETERS,
-    MESSAGE_ENCODING,
-    SCHEMA_ENCODING,
+    BridgeClients,
     BridgeTopics,
     ChannelSpec,
-    ClientChannels,
-    Subscribers,
+    ClientAdvertisement,
+    ServerEvents,
     TopicOffer,
-    client_message_problem,
+    log_time,
+    refused_message,
 )
+from hoap3_walk.live.server import FoxgloveServer
 from hoap3_walk.nodes.diagnostics import publish_diagnostics
 from hoap3_walk.nodes.params import declare_all
-from hoap3_walk.nodes.qos import message_class, to_core_qos
+from hoap3_walk.nodes.qos import is_installed, keep_last_qos, message_class, publisher_offers
 from hoap3_walk.nodes.run import START_ERRORS, run
-from hoap3_walk.throttle import LogThrottle
 
 EVENTS_PER_TICK = 1000
-
-
-class ServerEvents:
-    """The Foxglove server's listener: it only queues what happened, for the node's thread."""
-
-    def __init__(self) -> None:
-        self.events: queue.SimpleQueue[tuple[Any, ...]] = queue.SimpleQueue()
-
-    def on_subscribe(self, client: Any, channel: Any) -> None:
-        """A client subscribed to a channel."""
-        self.events.put(("subscribe", client.id, channel.topic))
-
-    def on_unsubscribe(self, client: Any, channel: Any) -> None:
-        """A client unsubscribed, disconnected, or the channel was removed."""
-        self.events.put(("unsubscribe", client.id, channel.topic))
-
-    def on_client_advertise(self, client: Any, channel: Any) -> None:
-        """A client advertised a channel to publish on."""
-        self.events.put(("advertise", client.id, channel.id, channel.topic, channel.encoding, channel.schema_name))
-
-    def on_client_unadvertise(self, client: Any, client_channel_id: int) -> None:
-        """A client took a channel back (or disconnected)."""
-        self.events.put(("unadvertise", client.id, client_channel_id))
-
-    def on_message_data(self, client: Any, client_channel_id: int, data: bytes) -> None:
-        """A client sent a message."""
-        self.events.put(("message", client.id, client_channel_id, bytes(data)))
 
 
 class FoxgloveBridge(Node):
@@ -89,7 +57,6 @@ class FoxgloveBridge(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("foxglove_bridge", **kwargs)
         values = declare_all(self, BRIDGE_PARAMETERS)
-        self.throttle = LogThrottle(period=2.0)
         self.definitions = MessageDefinitions()  # the installed .msg texts (AMENT_PREFIX_PATH), hoap3_walk_msgs too
         self.topics = BridgeTopics(
             self.definitions,
@@ -97,66 +64,42 @@ class FoxgloveBridge(Node):
             exclude=[self.resolve_topic_name(t) for t in values["exclude"] or [] if t],
             depth=values["queue_depth"],
         )
-        self.subscribers = Subscribers()
-        self.client_channels = ClientChannels()
+        self.client_side = BridgeClients()  # what the clients subscribe to and publish, refusals rate-limited
         self.listener = ServerEvents()
-        self.context_fg = foxglove.Context()
-        self.channels: dict[str, Channel] = {}
         self.ros_subscriptions: dict[str, Any] = {}
         self.ros_publishers: dict[str, Any] = {}
-        self.last_time = -1
-        self.server = foxglove.start_server(
-            name="hoap3_walk",
-            host=values["address"],
-            port=values["port"],
-            context=self.context_fg,
-            server_listener=self.listener,
-            capabilities=[Capability.ClientPublish, Capability.Time],
-            supported_encodings=[MESSAGE_ENCODING],
-            message_backlog_size=values["send_buffer"],
-        )
+        self.server = FoxgloveServer(values["address"], values["port"], values["send_buffer"], self.listener)
         self.get_logger().info(
-            f"Foxglove WebSocket server on ws://{values['address']}:{self.server.port} "
-            "(Foxglove app: Open connection > Foxglove WebSocket)"
+            f"Foxglove WebSocket server on {self.server.url} (Foxglove app: Open connection > Foxglove WebSocket)"
         )
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(values["discovery_period"], self.discover, clock=steady)
         self.create_timer(0.02, self.on_events, clock=steady)
         self.create_timer(0.05, self.broadcast_time, clock=steady)
-        url = f"ws://{values['address']}:{self.server.port}"
-        publish_diagnostics(
-            self, lambda: Health(Level.OK, f"serving {url}", {"topics_subscribed": str(len(self.subscribers.wanted()))})
-        )
+        publish_diagnostics(self, functools.partial(self.client_side.health, self.server.url))
         self.discover()
 
     # --- the graph ----------------------------------------------------------------------------------
 
     def discover(self) -> None:
         """Advertise the topics that came, take back those that went."""
-        offers = []
-        for name, types in self.get_topic_names_and_types():
-            publishers = self.get_publishers_info_by_topic(name)
-            offers.append(TopicOffer(name, tuple(types), tuple(to_core_qos(p.qos_profile) for p in publishers)))
+        offers = (
+            TopicOffer(name, tuple(types), tuple(publisher_offers(self, name)[0]))
+            for name, types in self.get_topic_names_and_types()
+        )
         changes = self.topics.update(offers)
         for name, reason in changes.skipped:
             self.get_logger().warning(f"not serving {name}: {reason}")
         for name in changes.removed:
             self.unsubscribe(name)
-            channel = self.channels.pop(name, None)
-            if channel is not None:
-                channel.close()
+            self.server.take_back(name)
         for spec in changes.added:
-            self.channels[spec.topic] = Channel(
-                spec.topic,
-                schema=Schema(name=spec.type, encoding=SCHEMA_ENCODING, data=spec.schema.encode()),
-                message_encoding=MESSAGE_ENCODING,
-                context=self.context_fg,
-            )
+            self.server.advertise(spec)
         self.sync_subscriptions()
 
     def sync_subscriptions(self) -> None:
         """ROS subscriptions for exactly the served topics some client wants."""
-        wanted = self.subscribers.wanted() & set(self.channels)
+        wanted = self.client_side.subscribers.wanted() & set(self.server.channels)
         for name in set(self.ros_subscriptions) - wanted:
             self.unsubscribe(name)
         for name in wanted - set(self.ros_subscriptions):
@@ -169,14 +112,9 @@ class FoxgloveBridge(Node):
         except (ImportError, AttributeError) as error:
             self.get_logger().warning(f"cannot subscribe {spec.topic}: {error}")
             return
-        qos = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST,
-            depth=spec.depth,
-            reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local else DurabilityPolicy.VOLATILE,
-        )
+        qos = keep_last_qos(spec.depth, spec.reliable, spec.transient_local)
         self.ros_subscriptions[spec.topic] = self.create_subscription(
-            cls, spec.topic, functools.partial(self.forward, self.channels[spec.topic]), qos, raw=True
+            cls, spec.topic, functools.partial(self.forward, self.server.channels[spec.topic]), qos, raw=True
         )
 
     def unsubscribe(self, name: str) -> None:
@@ -187,92 +125,60 @@ class FoxgloveBridge(Node):
 
     def forward(self, channel: Channel, data: bytes) -> None:
         """One ROS message to the channel's subscribers, at the graph's time."""
-        now = self.get_clock().now().nanoseconds
-        channel.log(data, log_time=now if now > 0 else time.time_ns())
+        channel.log(data, log_time=log_time(self.get_clock().now().nanoseconds, time.time_ns()))
 
     def broadcast_time(self) -> None:
         """The server's time is the graph's (simulated) time."""
-        now = self.get_clock().now().nanoseconds
-        if now > 0 and now != self.last_time:
-            self.last_time = now
-            self.server.broadcast_time(now)
+        self.server.broadcast_time(self.get_clock().now().nanoseconds)
 
     # --- the clients --------------------------------------------------------------------------------
 
     def on_events(self) -> None:
-        """Apply what the server reported since the last turn."""
-        changed = False
-        for _ in range(EVENTS_PER_TICK):
-            try:
-                event = self.listener.events.get_nowait()
-            except queue.Empty:
-                break
-            kind = event[0]
-            if kind == "subscribe":
-                self.subscribers.subscribe(event[1], event[2])
-                changed = True
-            elif kind == "unsubscribe":
-                self.subscribers.unsubscribe(event[1], event[2])
-                changed = True
-            elif kind == "advertise":
-                self.on_advertise(*event[1:])
-            elif kind == "unadvertise":
-                self.on_unadvertise(*event[1:])
+        """Apply what the server reported since the last turn (see `live.bridge.BridgeClients`)."""
+
+        def graph_types(topic: str) -> list[str]:
+            return dict(self.get_topic_names_and_types()).get(topic, [])
+
+        out = self.client_side.apply(self.listener.take(EVENTS_PER_TICK), graph_types, is_installed)
+        for kind, *args in out.actions:
+            if kind == "publisher":
+                self.have_publisher(args[0])
+            elif kind == "drop":
+                self.drop_publisher(args[0])
             elif kind == "message":
-                self.on_client_message(*event[1:])
-        if changed:
+                self.publish_client_message(*args)
+            else:
+                self.refuse(args[0])
+        if out.resubscribe:
             self.sync_subscriptions()
 
     def refuse(self, reason: str) -> None:
         """A client's input refused: logged (rate-limited) and told to the clients."""
-        if self.throttle.admit(reason, time.monotonic()):
+        if self.client_side.admit(reason, time.monotonic()):
             self.get_logger().warning(reason)
-            self.server.publish_status(reason, foxglove.StatusLevel.Warning)
+            self.server.warn(reason)
 
-    def on_advertise(self, client: int, channel: int, topic: str, encoding: str, schema_name: str) -> None:
-        """A client wants to publish: check it, and have a publisher for its topic."""
-        graph = dict(self.get_topic_names_and_types())
+    def have_publisher(self, advertisement: ClientAdvertisement) -> None:
+        """A publisher for a topic a client advertised, if it has none yet."""
+        if advertisement.topic not in self.ros_publishers:
+            cls = message_class(advertisement.type)
+            self.ros_publishers[advertisement.topic] = self.create_publisher(cls, advertisement.topic, 10)
+            self.get_logger().info(
+                f"client {advertisement.client} publishes {advertisement.topic} [{advertisement.type}]"
+            )
 
-        def installed(type_name: str) -> bool:
-            try:
-                message_class(type_name)
-            except (ImportError, AttributeError, ValueError):
-                return False
-            return True
-
-        result = self.client_channels.advertise(
-            client, channel, topic, encoding, schema_name, lambda name: graph.get(name, []), installed
-        )
-        if isinstance(result, str):
-            self.refuse(result)
-            return
-        if result.topic not in self.ros_publishers:
-            self.ros_publishers[result.topic] = self.create_publisher(message_class(result.type), result.topic, 10)
-            self.get_logger().info(f"client {client} publishes {result.topic} [{result.type}]")
-
-    def on_unadvertise(self, client: int, channel: int) -> None:
+    def drop_publisher(self, topic: str) -> None:
         """Drop the publisher of a topic no client publishes on any more."""
-        gone = self.client_channels.unadvertise(client, channel)
-        if gone is not None and gone.topic not in self.client_channels.topics():
-            publisher = self.ros_publishers.pop(gone.topic, None)
-            if publisher is not None:
-                self.destroy_publisher(publisher)
+        publisher = self.ros_publishers.pop(topic, None)
+        if publisher is not None:
+            self.destroy_publisher(publisher)
 
-    def on_client_message(self, client: int, channel: int, data: bytes) -> None:
-        """A client's message: checked, decoded, published."""
-        target = self.client_channels.target(client, channel)
-        if target is None:
-            self.refuse(f"client {client} sent on channel {channel}, which it did not advertise (or was refused)")
-            return
-        problem = client_message_problem(data)
-        message = None
-        if problem is None:
-            try:
-                message = deserialize_message(data, message_class(target.type))
-            except Exception as error:  # the middleware's decoder raises several types for bad bytes
-                problem = f"does not decode as {target.type}: {error}"
-        if message is None:
-            self.refuse(f"client {client}'s message on {target.topic} refused: {problem}")
+    def publish_client_message(self, target: ClientAdvertisement, data: bytes) -> None:
+        """A client's message (its bytes checked): decoded and published, or refused."""
+        try:
+            message = deserialize_message(data, message_class(target.type))
+        except Exception as error:  # the middleware's decoder raises several types for bad bytes
+            self.refuse(refused_message(target.client, target, f"does not decode as {target.type}: {error}"))
             return
         self.ros_publishers[target.topic].publish(message)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hoap3_walk.bag.qos import QosProfile as RecordedQos
@@ -13,6 +14,16 @@ from hoap3_walk.bag.schema import split_type_name
 
 # A state that a late subscriber must still get: the last message is kept for it (transient local).
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def keep_last_qos(depth: int, reliable: bool, latched: bool) -> QoSProfile:
+    """A keep-last profile `depth` deep: reliable or best effort, transient local or volatile."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
 
 
 def to_core_qos(profile: QoSProfile) -> RecordedQos:
@@ -30,16 +41,18 @@ def to_core_qos(profile: QoSProfile) -> RecordedQos:
     )
 
 
+def publisher_offers(node: Node, topic: str) -> tuple[list[RecordedQos], str]:
+    """What the publishers of `topic` offer (rosbag2's QoS form) and the type hash of the first ("": none)."""
+    publishers = node.get_publishers_info_by_topic(topic)
+    type_hash = str(publishers[0].topic_type_hash) if publishers else ""
+    return [to_core_qos(p.qos_profile) for p in publishers], type_hash
+
+
 def request_qos(offered: list[RecordedQos], depth: int) -> QoSProfile:
     """The subscription QoS that matches every offer: rosbag2's `adapt_request_to_offers`, deeper queue."""
     reliable = bool(offered) and all(q.reliability == "reliable" for q in offered)
     latched = bool(offered) and all(q.durability == "transient_local" for q in offered)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-    )
+    return keep_last_qos(depth, reliable, latched)
 
 
 def message_class(type_name: str) -> Any:
@@ -48,14 +61,16 @@ def message_class(type_name: str) -> Any:
     return getattr(importlib.import_module(f"{package}.msg"), base)
 
 
+def is_installed(type_name: str) -> bool:
+    """Whether the message class of "pkg/msg/Type" can be imported here (`message_class`)."""
+    try:
+        message_class(type_name)
+    except (ImportError, AttributeError, ValueError):
+        return False
+    return True
+
+
 def offer_qos(recorded: tuple[RecordedQos, ...]) -> QoSProfile:
     """The QoS to publish a recorded topic with (`hoap3_walk.bag.qos.replay_offer`)."""
     offer = replay_offer(recorded)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=offer.depth,
-        reliability=ReliabilityPolicy.RELIABLE if offer.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL
-        if offer.durability == "transient_local"
-        else DurabilityPolicy.VOLATILE,
-    )
+    return keep_last_qos(offer.depth, offer.reliability == "reliable", offer.durability == "transient_local")

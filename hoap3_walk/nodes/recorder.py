@@ -42,7 +42,6 @@ from rclpy.task import Future
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
 from hoap3_walk.bag.errors import BagError
-from hoap3_walk.bag.qos import QosProfile as RecordedQos
 from hoap3_walk.bag.recording import (
     RECORDER_PARAMETERS,
     Recording,
@@ -55,7 +54,7 @@ from hoap3_walk.bag.recording import (
 from hoap3_walk.nodes.convert import tf_source_of
 from hoap3_walk.nodes.diagnostics import log_in_order, publish_diagnostics
 from hoap3_walk.nodes.params import declare_all
-from hoap3_walk.nodes.qos import message_class, request_qos, to_core_qos
+from hoap3_walk.nodes.qos import message_class, publisher_offers, request_qos
 from hoap3_walk.nodes.run import START_ERRORS, run
 from hoap3_walk.progress import counter
 
@@ -118,7 +117,9 @@ class Recorder(Node):
     # -- discovery ------------------------------------------------------------------------------------
     def _discover(self) -> None:
         """Subscribe to the topics to record that appeared (see `Recording.discover`)."""
-        out = self.recording.discover(self.get_topic_names_and_types(), self._offers, message_class)
+        out = self.recording.discover(
+            self.get_topic_names_and_types(), functools.partial(publisher_offers, self), message_class
+        )
         for topic in out.topics:
             self._recorded[topic.name] = self.create_subscription(
                 topic.cls,
@@ -130,12 +131,6 @@ class Recorder(Node):
                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
             )
         self._act(out)
-
-    def _offers(self, name: str) -> tuple[list[RecordedQos], str]:
-        """The QoS the publishers of `name` offer, and the type hash of the first."""
-        publishers = self.get_publishers_info_by_topic(name)
-        type_hash = str(publishers[0].topic_type_hash) if publishers else ""
-        return [to_core_qos(p.qos_profile) for p in publishers], type_hash
 
     # -- recording -----------------------------------------------------------------------------------
     def _on_message(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
