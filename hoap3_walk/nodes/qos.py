@@ -5,13 +5,25 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hoap3_walk.bag.qos import QosProfile as RecordedQos
+from hoap3_walk.bag.qos import replay_offer
 from hoap3_walk.bag.schema import split_type_name
 
 # A state that a late subscriber must still get: the last message is kept for it (transient local).
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def keep_last_qos(depth: int, reliable: bool, latched: bool) -> QoSProfile:
+    """A keep-last profile `depth` deep: reliable or best effort, transient local or volatile."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
 
 
 def to_core_qos(profile: QoSProfile) -> RecordedQos:
@@ -29,16 +41,18 @@ def to_core_qos(profile: QoSProfile) -> RecordedQos:
     )
 
 
+def publisher_offers(node: Node, topic: str) -> tuple[list[RecordedQos], str]:
+    """What the publishers of `topic` offer (rosbag2's QoS form) and the type hash of the first ("": none)."""
+    publishers = node.get_publishers_info_by_topic(topic)
+    type_hash = str(publishers[0].topic_type_hash) if publishers else ""
+    return [to_core_qos(p.qos_profile) for p in publishers], type_hash
+
+
 def request_qos(offered: list[RecordedQos], depth: int) -> QoSProfile:
     """The subscription QoS that matches every offer: rosbag2's `adapt_request_to_offers`, deeper queue."""
     reliable = bool(offered) and all(q.reliability == "reliable" for q in offered)
     latched = bool(offered) and all(q.durability == "transient_local" for q in offered)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-    )
+    return keep_last_qos(depth, reliable, latched)
 
 
 def message_class(type_name: str) -> Any:
@@ -47,18 +61,16 @@ def message_class(type_name: str) -> Any:
     return getattr(importlib.import_module(f"{package}.msg"), base)
 
 
+def is_installed(type_name: str) -> bool:
+    """Whether the message class of "pkg/msg/Type" can be imported here (`message_class`)."""
+    try:
+        message_class(type_name)
+    except (ImportError, AttributeError, ValueError):
+        return False
+    return True
+
+
 def offer_qos(recorded: tuple[RecordedQos, ...]) -> QoSProfile:
-    """The QoS to publish a recorded topic with (see the module docstring)."""
-    same = bool(recorded) and all(
-        (q.reliability, q.durability) == (recorded[0].reliability, recorded[0].durability) for q in recorded
-    )
-    reliable = not same or recorded[0].reliability != "best_effort"
-    latched = same and recorded[0].durability == "transient_local"
-    depths = [q.depth for q in recorded if q.history == "keep_last" and q.depth > 0]
-    depth = max(depths) if depths else (1 if latched else 100)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-    )
+    """The QoS to publish a recorded topic with (`hoap3_walk.bag.qos.replay_offer`)."""
+    offer = replay_offer(recorded)
+    return keep_last_qos(offer.depth, offer.reliability == "reliable", offer.durability == "transient_local")
