@@ -3,6 +3,7 @@ and helpers to run real nodes (as `ros2 run` would) and listen to them over real
 
 import faulthandler
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -115,14 +116,25 @@ def pytest_runtest_makereport(item, call):
                 report.sections.append((title, collected.output[-REPORTED_OUTPUT_CHARS:]))
 
 
+# A node runs in a session of its own (a signal to the test's terminal must not reach it), so a pytest that is
+# killed (SIGKILL, an outer timeout) would leave its graph running, loading the machine and the next runs. The
+# kernel's parent-death signal ends it instead: setpriv (util-linux) sets it and execs the node, same pid.
+# Sent when the thread that started the node ends: every test starts its nodes from pytest's main thread.
+ORPHAN_GUARD = ["setpriv", "--pdeathsig", "TERM", "--"] if shutil.which("setpriv") else []
+
+
 class NodeProcess(CollectedOutput):
-    """A node started as its own process, with its output collected."""
+    """A node started as its own process, with its output collected; it ends when the test process dies."""
 
     def __init__(self, name: str, *params: str, args: tuple[str, ...] = (), command: list[str] | None = None) -> None:
         if command is None:
             command = [executable(name), *args, "--ros-args", *(x for p in params for x in ("-p", p))]
         process = subprocess.Popen(
-            command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
+            [*ORPHAN_GUARD, *command],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
         )
         super().__init__(name, process)
 

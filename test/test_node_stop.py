@@ -1,11 +1,13 @@
 """A node told to stop (Ctrl-C, SIGTERM) is gone within 5 s, also on a loaded machine, and even when its
 teardown hangs in C code holding the GIL (the way Fast DDS's participant teardown was seen to)."""
 
+import os
 import signal
 import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 import pytest
 from conftest import NodeProcess
@@ -173,3 +175,51 @@ def test_a_cli_command_whose_teardown_hangs_ends_at_the_deadline_with_its_output
     assert process.process.returncode == 1, process.output
     assert "the answer" in process.output, process.output
     assert f"Timeout (0:00:0{int(STOP_DEADLINE)}" in process.output and "hang" in process.output, process.output
+
+
+def running(pid: int) -> bool:
+    """Whether process `pid` exists and is not a zombie (an orphan's zombie waits for whoever reaps it)."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_a_node_started_by_a_test_process_that_is_killed_ends_with_it(tmp_path):
+    # A pytest killed from outside (SIGKILL, an outer timeout) runs no fixture teardown: its nodes, in sessions
+    # of their own, must end anyway (the parent-death signal of conftest.ORPHAN_GUARD).
+    script = tmp_path / "test_process.py"
+    script.write_text(
+        textwrap.dedent(
+            """
+            import sys, time
+            from conftest import NodeProcess
+            node = NodeProcess("teleop_joy", "timeout:=0.0")
+            assert node.wait_for_output("hold button", 60), node.output
+            print(node.process.pid, flush=True)
+            time.sleep(300)
+            """
+        )
+    )
+    test_process = subprocess.Popen(
+        [sys.executable, str(script)],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=Path(__file__).parent,
+        env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
+    )
+    try:
+        line = test_process.stdout.readline()
+        assert line.strip().isdigit(), f"the test process did not start its node: {line!r}"
+        node_pid = int(line)
+        assert running(node_pid)
+        test_process.kill()
+        test_process.wait(timeout=10)
+        deadline = time.monotonic() + GONE_WITHIN
+        while running(node_pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not running(node_pid), f"the node (pid {node_pid}) outlived its killed test process"
+    finally:
+        test_process.kill()
+        test_process.wait()

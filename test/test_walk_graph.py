@@ -155,7 +155,7 @@ def graph(ros):
 
 def outputs(processes, lines: int = 25) -> str:
     """The last lines of every node's output, for a failure to name what the nodes saw."""
-    return "\n".join(f"--- {p.process.args[0].rsplit('/', 1)[-1]}:\n" + "".join(p.lines[-lines:]) for p in processes)
+    return "\n".join(f"--- {p.label}:\n" + "".join(p.lines[-lines:]) for p in processes)
 
 
 def drive(node, publisher, twist, seconds, condition=None):
