@@ -6,9 +6,13 @@ its target, footprints where they were planned). Speeds are not asserted: the ma
 """
 
 import json
+import subprocess
+from pathlib import Path
 
 import pytest
 
+import hoap3_walk
+from hoap3_walk.bench import common
 from hoap3_walk.cli import main
 
 
@@ -63,3 +67,15 @@ def test_balance_quick_mode_draws_the_papers_figures_and_keeps_the_slow_walk_up(
     for key in ("fig5_png", "fig9_png"):
         with open(result[key], "rb") as png:
             assert png.read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_benchmark_names_the_commit_of_its_checkout_and_an_installed_copy_its_package_version(tmp_path):
+    described = subprocess.run(
+        ["git", "describe", "--always", "--dirty", "--tags"], capture_output=True, text=True, cwd=Path(__file__).parent
+    ).stdout.strip()
+    assert common.version() == described  # this test imports the checkout's package
+    # An installed copy, even one in a .venv inside a checkout, is not that checkout's code.
+    installed = tmp_path / ".venv" / "lib" / "site-packages" / "hoap3_walk" / "bench" / "common.py"
+    installed.parent.mkdir(parents=True)
+    (tmp_path / ".git").mkdir()
+    assert common.version(installed) == hoap3_walk.__version__

@@ -25,15 +25,22 @@ def machine() -> dict[str, Any]:
     return {"cpu_model": model, "cores": os.cpu_count(), "python": platform.python_version()}
 
 
-def version() -> str:
-    """`git describe` of the source tree, or the package version outside a checkout."""
+def version(module: Path = Path(__file__)) -> str:
+    """`git describe` of the source tree this module is in, or the package version when it is installed.
+
+    Only a module of a checkout (`<checkout>/hoap3_walk/bench/common.py`) asks git: an installed copy in a
+    checkout's `.venv` would otherwise report the checkout's commit, not the code that ran.
+    """
+    checkout = module.resolve().parents[2]
+    if not (checkout / ".git").exists():
+        return __version__
     try:
         out = subprocess.run(
             ["git", "describe", "--always", "--dirty", "--tags"],
             capture_output=True,
             text=True,
             timeout=5,
-            cwd=Path(__file__).resolve().parent,
+            cwd=checkout,
             check=False,
         )
         if out.returncode == 0 and out.stdout.strip():
