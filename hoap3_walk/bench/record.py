@@ -50,8 +50,6 @@ import argparse
 import math
 import os
 import shutil
-import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -59,7 +57,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from hoap3_walk.supervisor.process import Child, ChildSpec, cpu_seconds
+from hoap3_walk.supervisor.process import Child, ChildSpec
 
 NOMINAL_HZ = {
     "/joint_states": 100.0,
@@ -721,34 +719,22 @@ def run_synthetic(duration: float) -> dict:
     graph = SyntheticGraph(context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(graph.node)
-    root = Path(__file__).resolve().parents[2]
-    recorder = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "hoap3_walk.nodes.recorder",
-            "--ros-args",
-            "-p",
-            f"output:={output}",
-            "-p",
-            "discovery_period:=0.2",
-        ],
-        cwd=root,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    from hoap3_walk.supervisor.graph import executables_directory
+
+    command = [str(executables_directory() / "recorder"), "--ros-args"]
+    command += ["-p", f"output:={output}", "-p", "discovery_period:=0.2"]
+    recorder = Child.start(ChildSpec("recorder", command, log=workdir / "recorder.log"))
     try:
         deadline = time.monotonic() + 30.0
         while not graph.all_matched():
-            if time.monotonic() > deadline or recorder.poll() is not None:
-                raise RuntimeError("the recorder did not subscribe to every topic within 30 s")
+            if time.monotonic() > deadline or recorder.process.poll() is not None:
+                raise RuntimeError(f"the recorder did not subscribe to every topic within 30 s:\n{recorder.tail()}")
             executor.spin_once(timeout_sec=0.05)
         graph.start()
-        cpu0, own0, wall0 = cpu_seconds(recorder.pid), time.process_time(), time.monotonic()
+        cpu0, own0, wall0 = recorder.cpu(), time.process_time(), time.monotonic()
         while time.monotonic() - wall0 < duration:
             executor.spin_once(timeout_sec=0.01)
-        cpu1, own1, wall1 = cpu_seconds(recorder.pid), time.process_time(), time.monotonic()
+        cpu1, own1, wall1 = recorder.cpu(), time.process_time(), time.monotonic()
         graph.stop()
         for publisher in graph.publishers.values():
             publisher.wait_for_all_acked(Duration(seconds=10.0))
@@ -759,18 +745,12 @@ def run_synthetic(duration: float) -> dict:
                 break
             executor.spin_once(timeout_sec=0.25)
     finally:
-        if recorder.poll() is None:
-            recorder.send_signal(signal.SIGINT)
-        try:
-            _, err = recorder.communicate(timeout=30)
-        except subprocess.TimeoutExpired:
-            recorder.kill()
-            _, err = recorder.communicate()
+        status = recorder.stop(timeout=30.0)  # SIGINT: the recorder finishes its file; SIGKILL after 30 s
         executor.shutdown()
         graph.node.destroy_node()
         rclpy.try_shutdown(context=context)
-    if recorder.returncode != 0:
-        raise RuntimeError(f"the recorder failed (status {recorder.returncode}): {err[-2000:]}")
+    if status != 0:
+        raise RuntimeError(f"the recorder failed (status {status}):\n{recorder.tail(40)}")
     reader = BagReader(output)
     elapsed = wall1 - wall0
     topics = {}
@@ -799,8 +779,7 @@ def run_synthetic(duration: float) -> dict:
         "robot_description_recorded": reader.topics.get("/robot_description") is not None,
         "compression": _compression(output),
     }
-    output.unlink()
-    workdir.rmdir()
+    shutil.rmtree(workdir)  # the file and the recorder's log
     return result
 
 
