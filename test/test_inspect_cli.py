@@ -87,6 +87,24 @@ def test_topic_echo_prints_yaml_messages_and_fields(graph):
     assert bad_field.returncode == 1 and "Invalid field 'header.nope'" in bad_field.stderr
 
 
+def test_topic_echo_of_a_topic_known_only_from_a_subscriber_waits_for_its_latched_publisher(listener):
+    # The graph can show a topic from its subscriber before the publisher is discovered (state_publisher
+    # subscribes robot_description: a CI run's echo of it hung, which this fits). The QoS echo asks for is its
+    # publishers': chosen with none, it is volatile and the latched message never comes.
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    node = listener("echo_test", sim_time=False)
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    node.create_subscription(String, "/echo_latched", lambda _m: None, latched)
+    echo = NodeProcess.of_command([CLI, "topic", "echo", "/echo_latched", "--once", "--timeout", "30"])
+    assert echo.wait_for_output("waiting up to", 60), echo.output  # it saw the topic, not its publisher
+    node.create_publisher(String, "/echo_latched", latched).publish(String(data="only once"))
+    assert echo.wait(timeout=60) == 0, echo.output
+    printed = "".join(line for line in echo.lines if not line.startswith("waiting up to"))
+    assert yaml.safe_load(printed.partition("---\n")[0]) == {"data": "only once"}, echo.output
+
+
 def test_topic_hz_measures_the_rate_in_simulated_time(graph):
     process = NodeProcess.of_command([CLI, "topic", "hz", "/joint_states", "--use-sim-time"])
     try:

@@ -18,6 +18,9 @@ from hoap3_walk.commands.ros_node import add_node_arguments, cli_node, wait_for
 from hoap3_walk.live.inspect import DEFAULT_TRUNCATE_LENGTH, DEFAULT_WINDOW, HzMeter, message_to_yaml, select_field
 
 HZ_DEPTH = 200  # messages `topic hz` can fall behind by without losing any: 2 s of a 100 Hz topic
+# s `topic echo` waits for a publisher of a topic it knows only from a subscriber: the QoS it asks for is
+# its publishers', and a latched message (robot_description) reaches only a transient-local subscription.
+PUBLISHER_WAIT = 10.0
 
 
 def _positive_float(text: str) -> float:
@@ -205,6 +208,15 @@ def run_echo(args: argparse.Namespace) -> int:
             print("The passed message type is invalid", file=sys.stderr)
             return 1
         args.topic_name = topic
+        if not node.get_publishers_info_by_topic(topic):
+            print(f"waiting up to {PUBLISHER_WAIT:g} s for a publisher of {topic}", file=sys.stderr, flush=True)
+            if not wait_for(lambda: bool(node.get_publishers_info_by_topic(topic)), PUBLISHER_WAIT):
+                print(
+                    f"no publisher of {topic}: subscribing best effort and volatile (a latched message already "
+                    "published is missed; --qos-durability transient_local)",
+                    file=sys.stderr,
+                    flush=True,
+                )
         lock = threading.Lock()
         failure: list[str] = []
 
