@@ -82,6 +82,7 @@ def main(argv: list[str] | None = None) -> int:
             values = {kv.key: kv.value for kv in msg.status[0].values} if msg.status else {}
             with lock:
                 seen[key] = values
+                seen[f"{key}_count"] = seen.get(f"{key}_count", 0) + 1  # how many came
                 if key == "interp" and "postures_accepted" in values:
                     flow.on_accepted_count(int(values["postures_accepted"]))
 
@@ -96,8 +97,12 @@ def main(argv: list[str] | None = None) -> int:
             seen["phase"], seen["steps"] = phase, int(msg.steps_taken)
 
     def on_truth(msg):
-        with lock:
-            seen["truth"] = matrix_from_pose(msg.pose)
+        truth = matrix_from_pose(msg.pose)
+        with lock:  # the robot's own fall, whatever the gait's detector says: the lowest and most tilted base
+            seen["truth"] = truth
+            seen["truth_min_height_m"] = min(seen.get("truth_min_height_m", math.inf), float(truth[2, 3]))
+            tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(truth[2, 2])))))
+            seen["truth_max_tilt_deg"] = max(seen.get("truth_max_tilt_deg", 0.0), tilt)
 
     def on_tracked(_msg):
         with lock:
@@ -154,6 +159,16 @@ def main(argv: list[str] | None = None) -> int:
             lambda: seen["phase"] == "standing" and seen["sim"] and seen["interp"] and seen["tracked"] > 10,
             READY_TIMEOUT,
             "the graph across the hosts to stand (gait/state standing, statuses, tracking/robot_pose)",
+        )
+        # The counters at the start come from statuses sent after the graph stood: an older one (they come
+        # about once a second) counted the ticks robot_sim ran before the interpolator fed it as lost.
+        stood_at = now()
+        with lock:
+            interp_count = seen.get("interp_count", 0)
+        wait(
+            lambda: float(seen["sim"].get("sim_time", "nan")) > stood_at and seen.get("interp_count", 0) > interp_count,
+            READY_TIMEOUT,
+            "statuses of robot_sim and the interpolator sent after the graph stood",
         )
         start, wall_start = counters(), time.monotonic()
         if args.goal:
@@ -233,6 +248,8 @@ def main(argv: list[str] | None = None) -> int:
                 "command_ticks_late": end.ticks_late - start.ticks_late,
                 "underruns": end.underruns - start.underruns,
                 "fallen": end.fallen or fallen(),
+                "truth_min_height_m": seen.get("truth_min_height_m", math.nan),
+                "truth_max_tilt_deg": seen.get("truth_max_tilt_deg", math.nan),
                 **summary,
                 "queue_depth_over_time": series,
                 "stall_trials": trials,
