@@ -726,12 +726,20 @@ class WalkWitness:
             durability = DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
             qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
             self.node.create_subscription(cls, topic, functools.partial(self._keep, topic), qos, raw=True)
-        self.twist = Twist()
-        self.cmd_vel = self.node.create_publisher(Twist, "cmd_vel", 10)
-        self.node.create_timer(0.05, lambda: self.cmd_vel.publish(self.twist))  # 20 Hz of simulated time
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         threading.Thread(target=self.executor.spin, daemon=True).start()
+        # The driver is a node with an executor of its own: in the witness's, behind some 2,000 messages a
+        # second, its timer came late under load and rcl skipped the periods it missed (355 of 361 in a run).
+        self.twist = Twist()
+        self.driver = rclpy.create_node(
+            "bag_walk_driver", context=context, parameter_overrides=[Parameter("use_sim_time", value=True)]
+        )
+        self.cmd_vel = self.driver.create_publisher(Twist, "cmd_vel", 10)
+        self.driver.create_timer(0.05, lambda: self.cmd_vel.publish(self.twist))  # 20 Hz of simulated time
+        self.driver_executor = SingleThreadedExecutor(context=context)
+        self.driver_executor.add_node(self.driver)
+        threading.Thread(target=self.driver_executor.spin, daemon=True).start()
 
     def _keep(self, topic: str, data: bytes, info: dict) -> None:
         with self.lock:
@@ -762,8 +770,9 @@ class WalkWitness:
         return {"phase": convert.phase_name(message), "balance": message.balance, "steps": message.steps_taken}
 
     def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
+        for executor, node in ((self.driver_executor, self.driver), (self.executor, self.node)):
+            executor.shutdown()
+            node.destroy_node()
 
 
 def recorded_seen(path: Path) -> dict[str, list[Seen]]:
