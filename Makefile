@@ -10,6 +10,10 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))
 # Each test run gets its own DDS domain and stays on this machine, so parallel runs don't hear each other.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 PYTEST_ARGS ?=
+# Test modules run on this many pytest-xdist workers, each module whole on one (its graph is shared by its tests),
+# each worker on a DDS domain of its own (test/conftest.py). A graph at real time leaves a core half idle; 0 runs
+# the suite in one process.
+TEST_WORKERS ?= 2
 
 .PHONY: all venv install interfaces-toolchain test demo lint bench clean
 
@@ -51,7 +55,7 @@ test: install
 	$(VPY) -m ruff check $(PY_SOURCES)
 	$(VPY) -m ruff format --check $(PY_SOURCES)
 	$(VPY) -m mypy
-	$(VPY) -m pytest $(PYTEST_ARGS)
+	$(VPY) -m pytest -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
 
 demo: install
 	$(VENV)/bin/hoap3-walk demo

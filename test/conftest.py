@@ -18,8 +18,17 @@ from hypothesis import HealthCheck, settings
 settings.register_profile("shared_machine", deadline=None, suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("shared_machine")
 
-# Before any rclpy.init(): this run's nodes must not hear another run's (nor a developer's graph).
-os.environ["ROS_DOMAIN_ID"] = str(20 + os.getpid() % 200)
+# Before any rclpy.init(): this run's nodes must not hear another run's (nor a developer's graph). Under
+# pytest-xdist (`make test` runs modules on TEST_WORKERS processes) each worker is a run of its own, with
+# a domain of its own: the first process (the controller, or pytest alone) picks a base from its pid, and
+# its workers (environment inherited) take the next ids. Fast DDS's ports allow domains up to 232.
+MAX_WORKERS = 12
+if "HOAP3_TEST_DOMAIN_BASE" not in os.environ:
+    os.environ["HOAP3_TEST_DOMAIN_BASE"] = str(20 + os.getpid() % 200)
+_worker = os.environ.get("PYTEST_XDIST_WORKER", "")  # gw0, gw1, ... in a worker of pytest-xdist
+_offset = 1 + int(_worker.removeprefix("gw")) if _worker.startswith("gw") else 0
+assert _offset <= MAX_WORKERS, f"more than {MAX_WORKERS} workers: their DDS domains would reach past 232"
+os.environ["ROS_DOMAIN_ID"] = str(int(os.environ["HOAP3_TEST_DOMAIN_BASE"]) + _offset)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
