@@ -707,6 +707,9 @@ def stamp_ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
+COMMAND_PERIOD_NS = 50_000_000  # the walk's cmd_vel: 20 Hz of simulated time
+
+
 class WalkWitness:
     """This process's own raw subscriptions to every topic of the walking graph, and the cmd_vel driver.
 
@@ -729,17 +732,26 @@ class WalkWitness:
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         threading.Thread(target=self.executor.spin, daemon=True).start()
-        # The driver is a node with an executor of its own: in the witness's, behind some 2,000 messages a
-        # second, its timer came late under load and rcl skipped the periods it missed (355 of 361 in a run).
+        # The driver sends cmd_vel at 20 Hz of simulated time, one message for each 50 ms the /clock messages
+        # pass, on an executor of its own. A sim-time timer came late under load and rcl skipped the periods it
+        # missed (355 and 349 of 361 in two runs, alone or behind the witness's 2,000 messages a second).
         self.twist = Twist()
-        self.driver = rclpy.create_node(
-            "bag_walk_driver", context=context, parameter_overrides=[Parameter("use_sim_time", value=True)]
-        )
+        self.driver = rclpy.create_node("bag_walk_driver", context=context)
         self.cmd_vel = self.driver.create_publisher(Twist, "cmd_vel", 10)
-        self.driver.create_timer(0.05, lambda: self.cmd_vel.publish(self.twist))  # 20 Hz of simulated time
+        self.next_command_ns: int | None = None
+        clock_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.driver.create_subscription(Clock, "/clock", self._drive, clock_qos)
         self.driver_executor = SingleThreadedExecutor(context=context)
         self.driver_executor.add_node(self.driver)
         threading.Thread(target=self.driver_executor.spin, daemon=True).start()
+
+    def _drive(self, msg: Clock) -> None:
+        now_ns = stamp_ns(msg.clock)
+        if self.next_command_ns is None:
+            self.next_command_ns = now_ns
+        while self.next_command_ns <= now_ns:  # each 50 ms of simulated time once, late or not
+            self.cmd_vel.publish(self.twist)
+            self.next_command_ns += COMMAND_PERIOD_NS
 
     def _keep(self, topic: str, data: bytes, info: dict) -> None:
         with self.lock:
