@@ -66,6 +66,33 @@ def pytest_runtest_protocol(item, nextitem):
         faulthandler.cancel_dump_traceback_later()
 
 
+# The modules that take longest (s of a clean-clone run with two workers, junit), run first: pytest-xdist
+# hands out whole modules in the order they were collected, and one of these left for last kept a worker
+# busy for minutes while the other had nothing to do. Only the order changes; a module not named keeps its
+# place after these.
+LONGEST_MODULES = (
+    "test_readme_running_nodes",  # 60-160
+    "test_bench_quick",  # 125-145
+    "test_inspect_cli",  # 130
+    "test_bag_nodes",  # 120
+    "test_goal_server_node",  # 115
+    "test_plot",  # 93
+    "test_demo",  # 76
+    "test_gait_sim",  # 72
+    "test_bag_bench",  # 70
+    "test_walk_graph",  # 57
+    "test_hosts",  # 26-52
+    "test_path_follower_node",  # 49
+    "test_balance_node",  # 48
+    "test_interpolator_node",  # 41
+)
+
+
+def pytest_collection_modifyitems(session, config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_MODULES)}
+    items.sort(key=lambda item: rank.get(item.path.stem, len(rank)))  # stable: the rest keep their order
+
+
 def executable(name: str) -> str:
     """The node executable, looked up the way `ros2 run hoap3_walk NAME` does (ament index prefix)."""
     from ament_index_python.packages import get_package_prefix
