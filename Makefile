@@ -10,10 +10,11 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))
 # Each test run gets its own DDS domain and stays on this machine, so parallel runs don't hear each other.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 PYTEST_ARGS ?=
-# Test modules run on this many pytest-xdist workers, each module whole on one (its graph is shared by its tests),
-# each worker on a DDS domain of its own (test/conftest.py). A graph at real time leaves a core half idle; 0 runs
-# the suite in one process.
-TEST_WORKERS ?= 2
+# Test modules can run on pytest-xdist workers, each module whole on one (its graph is shared by its tests), each
+# worker on a DDS domain of its own (test/conftest.py). 0: one process, the default. With 2 the suite took
+# 15 min of pytest in a clean clone instead of 16.5-18, but two graphs side by side load a 2-core machine to 7
+# and the walking graphs do not hold up under it yet (README, "Known issues").
+TEST_WORKERS ?= 0
 
 .PHONY: all venv install interfaces-toolchain test demo lint bench clean
 
