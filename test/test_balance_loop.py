@@ -7,7 +7,7 @@ import pytest
 
 from hoap3_walk.balance.controller import BalanceGains
 from hoap3_walk.balance.cop import robot_cop
-from hoap3_walk.balance.loop import BalanceLoop, Reference
+from hoap3_walk.balance.loop import REFERENCE_WAIT, BalanceLoop, Reference
 from hoap3_walk.diagnostics import Level
 from hoap3_walk.gait.planar import Pose2D
 from hoap3_walk.model.joints import JOINT_NAMES
@@ -151,7 +151,8 @@ def test_refusals_are_logged_once_a_second_per_topic_and_counted_every_time(loop
 
 def test_gains_and_delays_out_of_range_are_refused_and_good_gains_start_the_pd_again(loop):
     soles = located(loop)
-    loop.on_reference(1.0, Reference(measured_cop(loop) - [0.01, 0.0], "l", soles), 0.0)
+    for stamp in (1.0, 1.01):  # the postures of both samples: each is answered as it comes
+        loop.on_reference(stamp, Reference(measured_cop(loop) - [0.01, 0.0], "l", soles), 0.0)
     loop.on_pressure(LOAD, 1.0, 0.0)
     controller = loop.controller
     assert "negative" in loop.set_gains(BalanceGains(kp=-0.1))
@@ -174,10 +175,61 @@ def test_health_waits_for_the_robot_warns_without_a_gait_reference_and_is_ok_con
     assert loop.health().message == "waiting for foot_pressure"
     loop.on_pressure(LOAD, 1.0, 0.0)
     assert loop.health().level is Level.WARN  # no gait state yet: nothing to compare the CoP with
-    loop.on_reference(1.0, Reference(measured_cop(loop), "l", soles), 0.0)
+    loop.on_reference(1.01, Reference(measured_cop(loop), "l", soles), 0.0)
     loop.on_pressure(LOAD, 1.01, 0.0)
     healthy = loop.health()
     assert healthy.level is Level.OK and healthy.values["control_steps"] == "2"
-    loop.on_no_reference(1.02, 0.0)  # the robot fell
+    for stamp in (1.02, 1.03):  # the robot fell: the generator's states say so
+        loop.on_no_reference(stamp, 0.0)
     loop.on_pressure(LOAD, 1.03, 0.0)
     assert loop.health().level is Level.WARN
+
+
+def walk_events(soles: dict[str, Pose2D], cop: np.ndarray, sample_first: bool) -> list[tuple]:
+    """A walk's gait states and FSR samples at 100 Hz, the ZMP 1 mm further a posture, the support foot changing
+    every 0.1 s; each sample either after the state of its posture or just before it."""
+    events: list[tuple] = [("state", 0.99, Reference(cop, None, soles))]  # standing, before the walk
+    for k in range(40):
+        stamp = 1.0 + 0.01 * k
+        support = ("l", None, "r", None)[(k // 10) % 4]
+        state = ("state", stamp, Reference(cop - [0.02 - 0.001 * k, 0.0], support, soles))
+        events.extend([("sample", stamp), state] if sample_first else [state, ("sample", stamp)])
+    return events
+
+
+def replay(events: list[tuple]) -> list[tuple]:
+    """The steps a located loop answers the events with: stamp, reference, offset and its frame."""
+    loop = BalanceLoop(MODEL, BalanceGains())
+    located(loop)
+    steps = []
+    for kind, stamp, *reference in events:
+        out = loop.on_reference(stamp, reference[0], 0.0) if kind == "state" else loop.on_pressure(LOAD, stamp, 0.0)
+        steps.extend(out.steps)
+    return [(s.stamp, tuple(s.reference), tuple(s.offset), s.offset_frame) for s in steps]
+
+
+def test_which_reference_a_sample_takes_depends_on_the_stamps_not_on_which_message_came_first():
+    # Each sample at t answers the posture reached at t. Whether the state of that posture comes before the
+    # sample (the generator sends it ahead) or just after it (a loaded machine), the steps are the same.
+    probe = BalanceLoop(MODEL, BalanceGains())
+    soles = located(probe)
+    cop = measured_cop(probe)
+    in_order = replay(walk_events(soles, cop, sample_first=False))
+    assert [s[0] for s in in_order] == [1.0 + 0.01 * k for k in range(40)]
+    assert {s[3] for s in in_order} == {"l_sole", "r_sole", "base_footprint"}  # support changes were in it
+    assert replay(walk_events(soles, cop, sample_first=True)) == in_order
+
+
+def test_a_silent_gait_is_not_waited_for_and_no_sample_is_lost():
+    loop = BalanceLoop(MODEL, BalanceGains())
+    soles = located(loop)
+    loop.on_reference(1.0, Reference(measured_cop(loop), "l", soles), 0.0)  # the gait's last state
+    stamps = [1.0 + 0.01 * k for k in range(1, 31)]
+    outputs = [loop.on_pressure(LOAD, t, 0.0) for t in stamps]
+    # the samples within REFERENCE_WAIT of the last state wait for theirs; a later one says the gait is silent
+    waited = next(i for i, out in enumerate(outputs) if out.steps)
+    assert stamps[waited] - 1.0 == pytest.approx(REFERENCE_WAIT, abs=0.011)
+    assert all(not out.steps for out in outputs[:waited])
+    assert [step.stamp for out in outputs for step in out.steps] == stamps  # all of them, in order
+    assert all(len(out.steps) == 1 for out in outputs[waited + 1 :])  # from then on each at once
+    assert all(step.reference is not None for out in outputs for step in out.steps)  # the last state's, as before

@@ -10,6 +10,13 @@ publishes; tests drive the loop with fake clocks.
   t - `reference_delay`: its reference is that of the newest state stamped no later. A state without
   a reference (the robot fell) means none from its stamp on; a state stamped before the newest one
   kept means the generator started its timeline again, and the later ones are forgotten.
+- Samples wait for their reference: a sample is answered only once the state of its posture is known,
+  i.e. a state stamped at or after t - `reference_delay` has come, so which reference a sample takes depends
+  on the stamps alone, not on which message came first. (The generator sends each state with its posture,
+  ahead of the clock, but a loaded machine can deliver the sample of that time first: it then took the
+  previous posture's reference, at a support change the other foot's.) A gait that is silent is not
+  waited for: when the newest state kept is more than `REFERENCE_WAIT` older than the newest sample (or
+  none came yet), the samples waiting are answered with what is known; at most `MAX_WAITING` wait.
 - The CoP: the eight FSR forces at the sites placed by forward kinematics of the latest joint angles
   on the latest tracked base pose (`cop.robot_cop`). Nothing is published before both have come.
 - Drift: the generator's frame drifts from `map` as the feet slip, so the reference is carried into
@@ -44,6 +51,8 @@ from hoap3_walk.model.measured import base_pose_of, joints_of
 from hoap3_walk.throttle import LogThrottle
 
 HISTORY = 200  # gait states kept: 2 s of postures at 100 Hz, far more than any reference delay
+REFERENCE_WAIT = 0.1  # s (simulated): a sample waits for its gait state while the newest is at most this much older
+MAX_WAITING = 50  # samples that may wait for their gait state (0.5 s at 100 Hz)
 MAX_REFERENCE_DELAY = 0.5  # s
 REFUSAL_LOG_PERIOD = 1.0  # s (wall) between two log lines of the same kind of refusal
 DOUBLE_SUPPORT_FRAME = "base_footprint"  # REP-120: between the soles, at their mean heading
@@ -73,10 +82,15 @@ class BalanceStep:
 
 @dataclass
 class Output:
-    """What a call asks the node to publish and log."""
+    """What a call asks the node to publish (the steps in stamp order) and log."""
 
-    step: BalanceStep | None = None
+    steps: list[BalanceStep] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+
+    @property
+    def step(self) -> BalanceStep | None:
+        """The last step of the call, or None."""
+        return self.steps[-1] if self.steps else None
 
 
 class BalanceLoop:
@@ -100,6 +114,7 @@ class BalanceLoop:
         self.controller = ComOffsetController(gains)
         self.reference_delay = float(reference_delay)
         self.references: deque[tuple[float, Reference | None]] = deque(maxlen=HISTORY)
+        self.waiting: deque[tuple[float, np.ndarray]] = deque()  # samples (stamp s, forces N) for their gait state
         self.joints: dict[str, float] | None = None
         self.base: np.ndarray | None = None
         self.offset_frame = DOUBLE_SUPPORT_FRAME
@@ -155,7 +170,7 @@ class BalanceLoop:
         if problem:
             return self.refuse("gait/state", problem, wall)
         self._keep(stamp, reference)
-        return Output()
+        return self._answer()
 
     def on_no_reference(self, stamp: float, wall: float) -> Output:
         """A gait state without a reference (the robot fell): none from `stamp` (s) on."""
@@ -163,7 +178,7 @@ class BalanceLoop:
         if problem:
             return self.refuse("gait/state", problem, wall)
         self._keep(stamp, None)
-        return Output()
+        return self._answer()
 
     def _keep(self, stamp: float, reference: Reference | None) -> None:
         while self.references and self.references[-1][0] > stamp:  # the generator started again
@@ -192,6 +207,29 @@ class BalanceLoop:
             return self.refuse("foot_pressure", problem, wall)
         if self.joints is None or self.base is None:
             return Output()
+        self.waiting.append((stamp, forces))
+        return self._answer()
+
+    def _reference_known(self, stamp: float) -> bool:
+        """Whether the gait state that applies to the sample at `stamp` (s) has come, or none will."""
+        if not self.references:
+            return True
+        newest = self.references[-1][0]
+        wanted = stamp - self.reference_delay
+        silent = self.waiting[-1][0] - self.reference_delay - newest > REFERENCE_WAIT
+        return newest >= wanted - STAMP_TOLERANCE or silent or len(self.waiting) > MAX_WAITING
+
+    def _answer(self) -> Output:
+        """A control step for each waiting sample, oldest first, as far as their references are known."""
+        out = Output()
+        while self.waiting and self._reference_known(self.waiting[0][0]):
+            stamp, forces = self.waiting.popleft()
+            out.steps.append(self._step(stamp, forces))
+        return out
+
+    def _step(self, stamp: float, forces: np.ndarray) -> BalanceStep:
+        """The control step of the FSR forces (N) sampled at `stamp` (s)."""
+        assert self.joints is not None and self.base is not None, "samples wait only once the robot is located"
         poses = self.model.link_poses(self.joints, self.base)
         cop = robot_cop(forces, poses)
         found = self.reference_at(stamp - self.reference_delay)
@@ -208,7 +246,7 @@ class BalanceLoop:
         offset = self.controller.update(stamp, cop, reference, yaw)
         self.steps += 1
         self.last_had_reference = reference is not None
-        return Output(step=BalanceStep(stamp, cop, reference, offset, self.offset_frame, tilt_amplitude(self.gains)))
+        return BalanceStep(stamp, cop, reference, offset, self.offset_frame, tilt_amplitude(self.gains))
 
     def health(self) -> Health:
         """How the controller is, for /diagnostics: controlling OK, without a gait reference WARN."""

@@ -28,7 +28,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from hoap3_walk.balance.controller import BalanceGains
-from hoap3_walk.balance.loop import MAX_REFERENCE_DELAY, BalanceLoop, Output, Reference
+from hoap3_walk.balance.loop import MAX_REFERENCE_DELAY, BalanceLoop, BalanceStep, Output, Reference
 from hoap3_walk.interfaces import convert
 from hoap3_walk.model.kinematics import RobotModel
 from hoap3_walk.nodes.diagnostics import publish_diagnostics
@@ -101,9 +101,11 @@ class BalanceController(Node):
         """Publish the step of `out` and log its lines."""
         for line in out.warnings:
             self.get_logger().warn(line)
-        step = out.step
-        if step is None:
-            return
+        for step in out.steps:
+            self.publish_step(step)
+
+    def publish_step(self, step: BalanceStep) -> None:
+        """The CoP, its reference, the CoM offset and the tilt of one FSR sample, stamped with its time."""
         stamp = convert.time_msg(step.stamp)
         if step.cop is not None:
             self.cop_pub.publish(point(stamp, step.cop))
