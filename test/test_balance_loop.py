@@ -233,3 +233,12 @@ def test_a_silent_gait_is_not_waited_for_and_no_sample_is_lost():
     assert [step.stamp for out in outputs for step in out.steps] == stamps  # all of them, in order
     assert all(len(out.steps) == 1 for out in outputs[waited + 1 :])  # from then on each at once
     assert all(step.reference is not None for out in outputs for step in out.steps)  # the last state's, as before
+
+
+def test_a_clock_gone_back_answers_the_samples_of_the_old_timeline_first():
+    loop = BalanceLoop(MODEL, BalanceGains())
+    soles = located(loop)
+    loop.on_reference(5.0, Reference(measured_cop(loop), "l", soles), 0.0)
+    assert loop.on_pressure(LOAD, 5.05, 0.0).steps == []  # waits for the state of 5.05
+    out = loop.on_pressure(LOAD, 0.5, 0.0)  # robot_sim was reset: its clock starts again
+    assert [step.stamp for step in out.steps] == [5.05, 0.5]

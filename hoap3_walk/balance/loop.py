@@ -207,8 +207,12 @@ class BalanceLoop:
             return self.refuse("foot_pressure", problem, wall)
         if self.joints is None or self.base is None:
             return Output()
+        out = Output()
+        if self.waiting and stamp < self.waiting[-1][0]:  # the clock went back (a reset): the old timeline's first
+            out.steps.extend(self._step(*self.waiting.popleft()) for _ in range(len(self.waiting)))
         self.waiting.append((stamp, forces))
-        return self._answer()
+        out.steps.extend(self._answer().steps)
+        return out
 
     def _reference_known(self, stamp: float) -> bool:
         """Whether the gait state that applies to the sample at `stamp` (s) has come, or none will."""
