@@ -628,7 +628,7 @@ def test_play_of_a_killed_recording_needs_allow_truncated(recording, tmp_path):
 # publication sequence number, which the recorder writes in the MCAP sequence field): what it sent in the
 # window is every number from the first to the last that the recorder or this process's own subscriptions
 # (the witness) got in it, so a message that both missed still counts as published. robot_sim's schedule
-# and the tracker's give an independent count of their streams (PERIODS_NS).
+# (PERIODS_NS) and the tracker's (TRACKER_PERIOD_NS, by capture stamp) give an independent count of their streams.
 
 WALK_SPEED = 0.05  # m/s forward, the slow walk of the paper's Fig. 5
 WALK_SECONDS = 20.0  # s of simulated time walked while recording
@@ -689,8 +689,11 @@ PERIODS_NS = {
     "/l_foot/wrench": 10_000_000,
     "/r_foot/wrench": 10_000_000,
     "/ground_truth/robot_pose": 10_000_000,
-    "/tracking/robot_pose": 10_000_000,
 }
+# The tracker is a process of its own that answers /clock: when it sends a frame, in the window's wall-clock
+# terms, moves with its lag (1898 of 1900 in the window in a clean-clone run). Its frames are counted by their
+# capture stamps (simulated time) instead, on its grid of 100 Hz.
+TRACKER_PERIOD_NS = 10_000_000
 TICK_NS = 1_000_000  # one joint_commands point per 1 ms tick
 
 
@@ -1000,8 +1003,14 @@ def test_a_20_s_walk_is_recorded_whole_every_message_published_in_a_window_is_in
         # and nothing is missing anywhere in the file: each publisher's numbers have no gap
         assert published(mine) == {(m.key, m.sequence) for m in mine}, f"{topic}: a gap in the file"
     seconds = WINDOW[1] - WINDOW[0]
-    for topic, period in PERIODS_NS.items():  # robot_sim's and the tracker's schedules say how many there were
+    for topic, period in PERIODS_NS.items():  # robot_sim's schedule says how many there were
         assert abs(counted[topic] - seconds * 1e9 / period) <= 1, (topic, counted[topic])
+    begin, end = (round((walk.walk_start + t) * 1e9) for t in WINDOW)
+    frames = sum(
+        begin <= stamp_ns(deserialize_message(m.data, PoseStamped).header.stamp) < end
+        for m in recorded["/tracking/robot_pose"]
+    )
+    assert abs(frames - seconds * 1e9 / TRACKER_PERIOD_NS) <= 1, ("/tracking/robot_pose", frames)
     for topic in (
         "/foot_pressure",
         "/joint_commands",
