@@ -152,3 +152,20 @@ def test_compiled_polyline_matches_the_python_funnel_polyline():
     # Opposite circles 0.3 m apart cannot be passed between with radius 0.2: no tangent.
     ok, pts = search.polyline(np.array([(0.0, 0.0, 0.0), (1.0, 0.0, 0.2), (1.0, 0.3, -0.2), (2.0, 0.0, 0.0)]), ARC_STEP)
     assert not ok and pts.shape == (0, 2)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known: on this world (found by the property test above in clean-clone run 39) the planner's path is "
+    "1.27 % longer than the optimum (2.9322 m against 2.8953 m), beyond the 0.5 % it promises; not found why yet",
+)
+def test_two_triangles_between_the_corners_are_passed_on_the_shortest_path():
+    polys = [
+        np.array([[0.53125, 0.40625], [0.46109891, 0.4362141], [0.47378779, 0.51143387]]),
+        np.array([[1.0, 1.0], [0.93879128, 1.23971277], [0.77015115, 1.42073549]]),
+    ]
+    s, g, r = (2.5, 1.625), (0.0625, 0.0625), 0.03125
+    best = bench.Reference(polys, ROOM, r, 8).shortest(s, g)
+    res = plan_path(polys, s, g, r, ROOM)
+    assert res.ok and clearance_of(res.path, polys, ROOM) >= r
+    assert res.length <= 1.005 * best, f"{res.length:.4f} m against the optimum {best:.4f} m"
