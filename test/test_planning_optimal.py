@@ -154,12 +154,10 @@ def test_compiled_polyline_matches_the_python_funnel_polyline():
     assert not ok and pts.shape == (0, 2)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known: on this world (found by the property test above in clean-clone run 39) the planner's path is "
-    "1.27 % longer than the optimum (2.9322 m against 2.8953 m), beyond the 0.5 % it promises; not found why yet",
-)
 def test_two_triangles_between_the_corners_are_passed_on_the_shortest_path():
+    """Found by the property test above (clean-clone run 39): the straight line clears the nearer triangle by
+    5 mm over r, and comes within r of the room's corner (0, 0) only beyond the goal; the fans cut that whole
+    ray at the corner's circle two triangles before the goal's, so the planner went round (2.9322 m)."""
     polys = [
         np.array([[0.53125, 0.40625], [0.46109891, 0.4362141], [0.47378779, 0.51143387]]),
         np.array([[1.0, 1.0], [0.93879128, 1.23971277], [0.77015115, 1.42073549]]),
@@ -169,3 +167,6 @@ def test_two_triangles_between_the_corners_are_passed_on_the_shortest_path():
     res = plan_path(polys, s, g, r, ROOM)
     assert res.ok and clearance_of(res.path, polys, ROOM) >= r
     assert res.length <= 1.005 * best, f"{res.length:.4f} m against the optimum {best:.4f} m"
+    # The channel drawn goes on through the triangles the last tangent crosses to the goal's.
+    assert all(b in res.mesh.neighbors[a] for a, b in zip(res.channel, res.channel[1:], strict=False))
+    assert res.channel[-1] == res.mesh.locate(*g)

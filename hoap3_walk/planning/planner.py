@@ -379,9 +379,21 @@ def _candidate_nodes(
     )
     tris = [ts, *channel[::-1].tolist()]
     tg = mesh.locate(*g)
-    if tris[-1] != tg:  # the goal was tested from the triangle before its own
-        tris.append(tg)
+    if tris[-1] != tg:  # the goal was tested from a triangle before its own: the last tangent's way there
+        tris += _triangles_to_goal(mesh, nodes[-2], g, ws["NI"][ws["CI"][cand, 1]], tg)
     return [tuple(row) for row in nodes.tolist()], tris
+
+
+def _triangles_to_goal(mesh: NavMesh, last: np.ndarray, g: tuple[float, float], node: np.ndarray, tg: int) -> list[int]:
+    """The triangles the last tangent (from circle node `last` to the goal) crosses after the node's triangle."""
+    xs, ys, tri, nbr, twin, free = mesh.search_arrays[:6]
+    dx, dy = funnel_tangent(tuple(last), (g[0], g[1], 0.0))
+    px, py = last[0] + last[2] * dy, last[1] - last[2] * dx
+    out = np.empty(256, np.int64)
+    k = search.walk_to_goal(
+        xs, ys, tri, nbr, twin, free, int(node[search.N_T]), int(node[search.N_E]), px, py, g[0], g[1], tg, 0.0, -1, out
+    )
+    return out[:k].tolist() if k > 0 else [tg]
 
 
 def _finish(mesh: NavMesh, nodes: list, channel: list[int], r: float) -> PlanResult | tuple[str, int]:

@@ -335,6 +335,125 @@ def _goal_cost(
 
 
 @njit(cache=True)
+def walk_to_goal(
+    xs,
+    ys,
+    tri,
+    nbr,
+    twin,
+    free,
+    t: int,
+    e: int,
+    px: float,
+    py: float,
+    gx: float,
+    gy: float,
+    tg: int,
+    re: float,
+    skip_v: int,
+    out,
+) -> int:
+    """Follow segment p -> g from triangle t (entered by its edge e) to the goal's triangle tg.
+
+    Each triangle is left by the edge the segment crosses; every corner met (but `skip_v`, the root's own) must be
+    at least `re` (m) from the segment, every triangle free. Writes the triangles after t into `out` and returns
+    how many (>= 1), or -1 where the segment leaves the free space, comes too close to a corner, leaves through
+    an edge the goal is not beyond, or needs more triangles than `out` holds.
+    """
+    dx, dy = gx - px, gy - py
+    for k in range(out.shape[0]):
+        u, v, w = tri[t, e], tri[t, (e + 1) % 3], tri[t, (e + 2) % 3]
+        # w on the segment's right: it leaves by the left edge (u, w), else by the right edge (w, v).
+        if _cross(dx, dy, xs[w] - px, ys[w] - py) < 0.0:
+            kk, a, b = (e + 2) % 3, w, u
+        else:
+            kk, a, b = (e + 1) % 3, v, w
+        # The exit edge (a, b) in the triangle's counter-clockwise order: the goal must lie beyond it.
+        if _cross(xs[b] - xs[a], ys[b] - ys[a], gx - xs[a], gy - ys[a]) >= 0.0:
+            return -1
+        nt = nbr[t, kk]
+        if nt < 0 or not free[nt]:
+            return -1
+        e = twin[t, kk]
+        t = nt
+        out[k] = t
+        if t == tg:
+            return k + 1
+        q = tri[t, (e + 2) % 3]
+        if q != skip_v and _pt_seg(xs[q], ys[q], px, py, gx, gy) < re:
+            return -1
+    return -1
+
+
+@njit(cache=True)
+def _goal_past_w(
+    xs,
+    ys,
+    tri,
+    nbr,
+    twin,
+    free,
+    cand_i,
+    cand_f,
+    counts,
+    heap,
+    root_i,
+    root_f,
+    n: int,
+    ri: int,
+    t: int,
+    e: int,
+    sx: float,
+    sy: float,
+    gx: float,
+    gy: float,
+    lk: int,
+    lv: int,
+    ldx: float,
+    ldy: float,
+    rk: int,
+    rv: int,
+    rdx: float,
+    rdy: float,
+    tg: int,
+    re: float,
+) -> None:
+    """Try the goal from node n in t when the last tangent's line, not its segment, meets the circle of t's w.
+
+    The fans are cut by corner circles as whole rays, so a goal that a tangent reaches before the circle it
+    would meet farther on is in no successor (run 39: a room's corner 19 mm from the line beyond the goal, 88
+    mm from the goal). Then follow the segment through the triangles to the goal's (`walk_to_goal`).
+    """
+    u, v, w = tri[t, e], tri[t, (e + 1) % 3], tri[t, (e + 2) % 3]
+    rvx = root_i[ri, R_V]
+    sig = root_f[ri, R_SIG]
+    cx, cy = (sx, sy) if rvx < 0 else (xs[rvx], ys[rvx])
+    ok, dx, dy = tangent(cx, cy, sig, gx, gy, 0.0)
+    if not ok:
+        return
+    px, py = cx + sig * dy, cy - sig * dx
+    wx, wy = xs[w] - px, ys[w] - py
+    along = wx * dx + wy * dy
+    # Only where the line comes within re of w beyond the goal: elsewhere the fans decide as they should.
+    if abs(_cross(dx, dy, wx, wy)) >= re or along <= math.hypot(gx - px, gy - py):
+        return
+    if math.hypot(xs[w] - gx, ys[w] - gy) < re:
+        return
+    out = np.empty(256, np.int64)
+    if walk_to_goal(xs, ys, tri, nbr, twin, free, t, e, px, py, gx, gy, tg, re, rvx, out) < 0:
+        return
+    _push_goal(
+        cand_i,
+        cand_f,
+        counts,
+        heap,
+        ri,
+        n,
+        _goal_cost(root_i, root_f, xs, ys, ri, sx, sy, gx, gy, lk, lv, ldx, ldy, rk, rv, rdx, rdy, u, v, w, re, False),
+    )
+
+
+@njit(cache=True)
 def _push_goal(cand_i, cand_f, counts, heap, root: int, node: int, cost: float) -> None:
     if cost == math.inf:
         return
@@ -1315,6 +1434,39 @@ def run(
         pass1 = n1 >= 0 and free[n1] and wid[t, e] >= need and math.hypot(wx - xs[u], wy - ys[u]) >= portal_need
         pass2 = n2 >= 0 and free[n2] and wid[t, k2] >= need and math.hypot(wx - xs[v], wy - ys[v]) >= portal_need
         rpx, rpy = root_f[ri, R_PX], root_f[ri, R_PY]
+        if n1 != tg and n2 != tg:
+            _goal_past_w(
+                xs,
+                ys,
+                tri,
+                nbr,
+                twin,
+                free,
+                cand_i,
+                cand_f,
+                counts,
+                heap,
+                root_i,
+                root_f,
+                n,
+                ri,
+                t,
+                e,
+                sx,
+                sy,
+                gx,
+                gy,
+                lk,
+                lv,
+                ldx,
+                ldy,
+                rk,
+                rv,
+                rdx,
+                rdy,
+                tg,
+                re,
+            )
         # A fan that w's circle empties for whole rays may still reach a goal just beyond the exit: the last
         # tangent ends at the goal, before the circle. Test the goal from here when an exit leads to its triangle.
         for nk, kk, ok_k in ((n1, k1, pass1), (n2, k2, pass2)):
