@@ -17,7 +17,9 @@ Expanding a node in triangle t (the disc test first: the corner both portals sha
 - the rays passing left of the opposite vertex w's circle go on through the left exit edge, those passing
   right of it through the right exit edge (observable successors, same root, the fan narrowed by w);
 - if w is a corner of the free space (free angle > pi) and its circle cuts the fan, the part behind the circle
-  is reached by wrapping it: w becomes a new root (non-observable successors).
+  is reached by wrapping it: w becomes a new root (non-observable successors);
+- a goal that the tangent from the root reaches before it would meet w's circle (a fan loses such a ray
+  whole) is followed along that segment through the triangles to its own (`walk_to_goal`) and tried from here.
 
 f = g(root) + min over the portal of |arrival point - p| + |p - goal| (Polyanya's heuristic from the root's
 arrival point), which never exceeds the length of any path through the node, so the first goal candidate
