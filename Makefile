@@ -15,6 +15,8 @@ PYTEST_ARGS ?=
 # 15 min of pytest in a clean clone instead of 16.5-18, but two graphs side by side load a 2-core machine to 7
 # and the walking graphs do not hold up under it yet (README, "Known issues").
 TEST_WORKERS ?= 0
+# Every test's time, for `tools/test_times.py` (which modules the suite's minutes go to).
+TEST_REPORT ?= $(VENV)/last-test-run.xml
 
 .PHONY: all venv install interfaces-toolchain test demo lint bench clean
 
@@ -56,7 +58,7 @@ test: install
 	$(VPY) -m ruff check $(PY_SOURCES)
 	$(VPY) -m ruff format --check $(PY_SOURCES)
 	$(VPY) -m mypy
-	$(VPY) -m pytest -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
+	$(VPY) -m pytest -n $(TEST_WORKERS) --dist loadfile --junitxml=$(TEST_REPORT) $(PYTEST_ARGS)
 
 demo: install
 	$(VENV)/bin/hoap3-walk demo
