@@ -1436,7 +1436,8 @@ def run(
         pass1 = n1 >= 0 and free[n1] and wid[t, e] >= need and math.hypot(wx - xs[u], wy - ys[u]) >= portal_need
         pass2 = n2 >= 0 and free[n2] and wid[t, k2] >= need and math.hypot(wx - xs[v], wy - ys[v]) >= portal_need
         rpx, rpy = root_f[ri, R_PX], root_f[ri, R_PY]
-        if n1 != tg and n2 != tg:
+        # Cheap first: only a w beyond the goal, seen from the root, can cut a ray after the goal.
+        if n1 != tg and n2 != tg and (wx - gx) * (gx - cx) + (wy - gy) * (gy - cy) > -re * math.hypot(gx - cx, gy - cy):
             _goal_past_w(
                 xs,
                 ys,
