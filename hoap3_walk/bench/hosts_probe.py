@@ -126,8 +126,10 @@ def main(argv: list[str] | None = None) -> int:
     node.create_subscription(DiagnosticArray, "interpolator/status", on_status("interp"), 10)
     node.create_subscription(GaitState, "gait/state", on_gait, 200)
     node.create_subscription(PoseStamped, "ground_truth/robot_pose", on_truth, 20)
-    node.create_subscription(PoseStamped, "tracking/robot_pose", on_tracked, 20)
-    node.create_subscription(JointState, "joint_states", on_joints, 20)
+    # Every message costs the probe's Python executor some 0.3 ms of a core the graph needs (1.8 of the 2
+    # are busy): the tracked pose is only waited for and the joints only read at the end, so those two
+    # 100 Hz streams are listened to only then.
+    tracked_sub = node.create_subscription(PoseStamped, "tracking/robot_pose", on_tracked, 20)
     node.create_subscription(PathFollowerStatus, "path_follower/status", on_follower, 10)
     goal_pub = node.create_publisher(PoseStamped, "goal_pose", 10)
     cmd_pub = node.create_publisher(Twist, "cmd_vel", 10)
@@ -170,6 +172,7 @@ def main(argv: list[str] | None = None) -> int:
             READY_TIMEOUT,
             "statuses of robot_sim and the interpolator sent after the graph stood",
         )
+        node.destroy_subscription(tracked_sub)
         start, wall_start = counters(), time.monotonic()
         if args.goal:
             x, y, yaw = args.goal
@@ -232,7 +235,9 @@ def main(argv: list[str] | None = None) -> int:
             time.sleep(0.05)
         cmd_pub.publish(Twist())
         end, wall_end = counters(), time.monotonic()
+        node.create_subscription(JointState, "joint_states", on_joints, 20)
         time.sleep(1.5)  # the robot comes to rest before its final pose is read (simulated time runs meanwhile)
+        wait(lambda: seen["joints"] is not None, READY_TIMEOUT, "joint_states at the end of the walk")
         with lock:
             truth, joints = seen["truth"], dict(seen["joints"] or {})
             summary = flow.summary(since=start.sim_time)
