@@ -124,6 +124,7 @@ def test_bad_inputs_are_refused_with_the_reason_and_change_nothing(loop):
         (lambda w: loop.on_pressure(LOAD, math.nan, w), "stamp nan s is not a time"),
         (lambda w: loop.on_joint_states(["waist", "r_knee"], [0.0], w), "joint_states refused: 2 names and 1"),
         (lambda w: loop.on_joint_states(["waist"], [math.inf], w), "NaN or infinite positions of ['waist']"),
+        (lambda w: loop.on_joint_states(list(JOINTS), list(JOINTS.values()), w, math.nan), "stamp nan s is not"),
         (lambda w: loop.on_robot_pose("odom", [0.0, 0.0, 0.3], quaternion(0.0), w), "frame 'odom', expected 'map'"),
         (lambda w: loop.on_robot_pose("map", [0.0, 0.0, 0.3], [0.0] * 4, w), "a zero quaternion"),
         (lambda w: loop.on_reference(2.0, Reference(np.array([math.nan, 0.0]), "l", soles), w), "is not two finite"),
@@ -242,3 +243,55 @@ def test_a_clock_gone_back_answers_the_samples_of_the_old_timeline_first():
     assert loop.on_pressure(LOAD, 5.05, 0.0).steps == []  # waits for the state of 5.05
     out = loop.on_pressure(LOAD, 0.5, 0.0)  # robot_sim was reset: its clock starts again
     assert [step.stamp for step in out.steps] == [5.05, 0.5]
+
+
+def swaying(k: int) -> dict[str, float]:
+    """The joints at tick k of a sway: both hips roll 1 mrad further a tick, so the FSR sites move under the base."""
+    return {**JOINTS, "l_hip_roll": 0.001 * k, "r_hip_roll": 0.001 * k}
+
+
+def replay_joints(sample_first: bool) -> list[tuple]:
+    """A located loop's steps (stamp, CoP) for joint states and FSR samples at the same 100 Hz ticks, each sample
+    either after the joint state of its tick (measured together) or just before it (a loaded machine)."""
+    loop = BalanceLoop(MODEL, BalanceGains())
+    located(loop)
+    steps = []
+    for k in range(30):
+        stamp = 1.0 + 0.01 * k
+        joints = swaying(k)
+        for kind in ("sample", "joints") if sample_first else ("joints", "sample"):
+            if kind == "joints":
+                out = loop.on_joint_states(list(joints), list(joints.values()), 0.0, stamp)
+            else:
+                out = loop.on_pressure(LOAD, stamp, 0.0)
+            steps.extend(out.steps)
+    return [(s.stamp, tuple(s.cop)) for s in steps]
+
+
+def test_the_joints_that_place_the_sites_are_those_of_the_samples_tick_whichever_message_came_first():
+    in_order = replay_joints(sample_first=False)
+    assert [s[0] for s in in_order] == pytest.approx([1.0 + 0.01 * k for k in range(30)])
+    # each sample's CoP is that of its own tick's joints, and the sway moves it from tick to tick
+    base = BalanceLoop(MODEL, BalanceGains())
+    located(base)
+    for k, (_, cop) in enumerate(in_order):
+        assert np.allclose(cop, robot_cop(LOAD, MODEL.link_poses(swaying(k), base.base)), atol=1e-12)
+    assert len({round(s[1][1], 9) for s in in_order}) == 30
+    assert replay_joints(sample_first=True) == in_order
+
+
+def test_a_silent_joint_state_stream_is_not_waited_for_and_no_sample_is_lost():
+    loop = BalanceLoop(MODEL, BalanceGains())
+    located(loop)
+    last = swaying(3)
+    loop.on_joint_states(list(last), list(last.values()), 0.0, 1.0)  # the last joint state that comes
+    stamps = [1.0 + 0.01 * k for k in range(1, 31)]
+    outputs = [loop.on_pressure(LOAD, t, 0.0) for t in stamps]
+    waited = next(i for i, out in enumerate(outputs) if out.steps)
+    assert stamps[waited] - 1.0 == pytest.approx(REFERENCE_WAIT, abs=0.011)
+    assert [step.stamp for out in outputs for step in out.steps] == stamps  # all of them, in order
+    cop = robot_cop(LOAD, MODEL.link_poses(last, loop.base))
+    assert all(np.allclose(step.cop, cop) for out in outputs for step in out.steps)  # with the last joints
+    # unstamped joint states (0) apply to every sample at once, as they come
+    assert loop.on_joint_states(list(JOINTS), list(JOINTS.values()), 0.0).warnings == []
+    assert np.allclose(loop.on_pressure(LOAD, 2.0, 0.0).step.cop, measured_cop(loop))

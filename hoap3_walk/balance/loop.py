@@ -17,8 +17,11 @@ publishes; tests drive the loop with fake clocks.
   previous posture's reference, at a support change the other foot's.) A gait that is silent is not
   waited for: when the newest state kept is more than `REFERENCE_WAIT` older than the newest sample (or
   none came yet), the samples waiting are answered with what is known; at most `MAX_WAITING` wait.
-- The CoP: the eight FSR forces at the sites placed by forward kinematics of the latest joint angles
-  on the latest tracked base pose (`cop.robot_cop`). Nothing is published before both have come.
+- The CoP: the eight FSR forces at the sites placed by forward kinematics of the joint angles of the
+  sample's moment on the latest tracked base pose (`cop.robot_cop`). Nothing is published before both have
+  come. Joints by stamp, as references: robot_sim measures the joints and the forces at the same ticks; a
+  sample takes the newest joint state stamped no later, and waits until one stamped at or after it has come
+  (unless joint_states is `REFERENCE_WAIT` behind the samples, or unstamped: then the latest is used).
 - Drift: the generator's frame drifts from `map` as the feet slip, so the reference is carried into
   `map` through the support sole (in double support the left one), placed where forward kinematics
   measures it (`cop.reference_in_world`): the drift is never read as a CoP error.
@@ -51,6 +54,7 @@ from hoap3_walk.model.measured import base_pose_of, joints_of
 from hoap3_walk.throttle import LogThrottle
 
 HISTORY = 200  # gait states kept: 2 s of postures at 100 Hz, far more than any reference delay
+JOINT_HISTORY = 60  # joint states kept: more than the samples that may wait (MAX_WAITING at the same rate)
 REFERENCE_WAIT = 0.1  # s (simulated): a sample waits for its gait state while the newest is at most this much older
 MAX_WAITING = 50  # samples that may wait for their gait state (0.5 s at 100 Hz)
 MAX_REFERENCE_DELAY = 0.5  # s
@@ -115,7 +119,8 @@ class BalanceLoop:
         self.reference_delay = float(reference_delay)
         self.references: deque[tuple[float, Reference | None]] = deque(maxlen=HISTORY)
         self.waiting: deque[tuple[float, np.ndarray]] = deque()  # samples (stamp s, forces N) for their gait state
-        self.joints: dict[str, float] | None = None
+        self.joints: dict[str, float] | None = None  # the latest joint state
+        self.joint_history: deque[tuple[float, dict[str, float]]] = deque(maxlen=JOINT_HISTORY)  # stamped ones
         self.base: np.ndarray | None = None
         self.offset_frame = DOUBLE_SUPPORT_FRAME
         self.refused = 0  # inputs refused so far
@@ -148,13 +153,33 @@ class BalanceLoop:
         line = f"{topic} refused: {reason}"
         return Output(warnings=[line] if self.throttle.admit(topic, wall) else [])
 
-    def on_joint_states(self, names: list[str], positions: list[float], wall: float) -> Output:
-        """The measured joint angles (rad, by name): they place the FSR sites."""
+    def on_joint_states(self, names: list[str], positions: list[float], wall: float, stamp: float = 0.0) -> Output:
+        """The joint angles (rad, by name) measured at `stamp` (s, simulated; 0: unstamped): they place the FSR sites.
+
+        A stamped state may answer samples that waited for it (`Output.steps`).
+        """
+        problem = stamp_problem(stamp)
+        if problem:
+            return self.refuse("joint_states", problem, wall)
         try:
-            self.joints = joints_of(names, positions)
+            joints = joints_of(names, positions)
         except ValueError as error:
             return self.refuse("joint_states", str(error), wall)
-        return Output()
+        self.joints = joints
+        if stamp <= 0.0:  # unstamped: the latest applies to every sample, as it comes
+            self.joint_history.clear()
+            return Output()
+        while self.joint_history and self.joint_history[-1][0] >= stamp - STAMP_TOLERANCE:  # again, or went back
+            self.joint_history.pop()
+        self.joint_history.append((stamp, joints))
+        return self._answer()
+
+    def joints_at(self, time: float) -> dict[str, float] | None:
+        """The joint angles measured at `time` (s): the newest state stamped no later (else the oldest kept)."""
+        for stamp, joints in reversed(self.joint_history):
+            if stamp <= time + STAMP_TOLERANCE:
+                return joints
+        return self.joint_history[0][1] if self.joint_history else self.joints
 
     def on_robot_pose(self, frame_id: str, position: list[float], orientation: list[float], wall: float) -> Output:
         """The tracked base_link pose (m, quaternion x y z w) in `map`."""
@@ -214,27 +239,35 @@ class BalanceLoop:
         out.steps.extend(self._answer().steps)
         return out
 
-    def _reference_known(self, stamp: float) -> bool:
-        """Whether the gait state that applies to the sample at `stamp` (s) has come, or none will."""
+    def _known(self, stamp: float) -> bool:
+        """Whether the gait state and the joint state that apply to the sample at `stamp` (s) have come, or won't."""
+        if len(self.waiting) > MAX_WAITING:
+            return True
+        newest_sample = self.waiting[-1][0]
+        if self.joint_history:
+            newest = self.joint_history[-1][0]
+            if newest < stamp - STAMP_TOLERANCE and newest_sample - newest <= REFERENCE_WAIT:
+                return False
         if not self.references:
             return True
         newest = self.references[-1][0]
         wanted = stamp - self.reference_delay
-        silent = self.waiting[-1][0] - self.reference_delay - newest > REFERENCE_WAIT
-        return newest >= wanted - STAMP_TOLERANCE or silent or len(self.waiting) > MAX_WAITING
+        silent = newest_sample - self.reference_delay - newest > REFERENCE_WAIT
+        return newest >= wanted - STAMP_TOLERANCE or silent
 
     def _answer(self) -> Output:
         """A control step for each waiting sample, oldest first, as far as their references are known."""
         out = Output()
-        while self.waiting and self._reference_known(self.waiting[0][0]):
+        while self.waiting and self._known(self.waiting[0][0]):
             stamp, forces = self.waiting.popleft()
             out.steps.append(self._step(stamp, forces))
         return out
 
     def _step(self, stamp: float, forces: np.ndarray) -> BalanceStep:
         """The control step of the FSR forces (N) sampled at `stamp` (s)."""
-        assert self.joints is not None and self.base is not None, "samples wait only once the robot is located"
-        poses = self.model.link_poses(self.joints, self.base)
+        joints = self.joints_at(stamp)
+        assert joints is not None and self.base is not None, "samples wait only once the robot is located"
+        poses = self.model.link_poses(joints, self.base)
         cop = robot_cop(forces, poses)
         found = self.reference_at(stamp - self.reference_delay)
         reference, yaw = None, 0.0

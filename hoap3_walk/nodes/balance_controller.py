@@ -118,8 +118,9 @@ class BalanceController(Node):
         self.tilt_pub.publish(Float64(data=float(step.tilt)))
 
     def on_joints(self, msg: JointState) -> None:
-        """The encoders place the FSR sites."""
-        self.publish(self.loop.on_joint_states(list(msg.name), list(msg.position), time.monotonic()))
+        """The encoders place the FSR sites (those of each sample's moment, by stamp)."""
+        stamp = convert.seconds_of(msg.header.stamp)
+        self.publish(self.loop.on_joint_states(list(msg.name), list(msg.position), time.monotonic(), stamp))
 
     def on_pose(self, msg: PoseStamped) -> None:
         """The tracked base pose."""
