@@ -50,3 +50,11 @@ def test_a_stall_the_robot_rides_out_without_losing_a_tick():
     trial = stall_trial(2.0, before, resumed, fallen, depth_before=0)
     assert trial["fell"] and not trial["resumed"] and trial["ticks_lost"] == 100
     assert ticks_lost(before, before) == 0
+
+
+def test_the_pacers_restarts_are_read_from_robot_sims_status_and_default_to_none():
+    sim = {"sim_time": "10.0", "ticks": "10000", "pace_restarts": "2", "pace_lag_given_up_s": "0.870"}
+    counters = Counters.of(sim, {}, steps=0, fallen=False)
+    assert (counters.pace_restarts, counters.pace_lag_given_up) == (2, 0.87)
+    older = Counters.of({"sim_time": "1.0"}, {}, steps=0, fallen=False)  # a robot_sim without them
+    assert (older.pace_restarts, older.pace_lag_given_up) == (0, 0.0)

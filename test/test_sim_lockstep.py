@@ -9,6 +9,7 @@ from hoap3_walk.diagnostics import Level
 from hoap3_walk.model.joints import JOINT_NAMES, NUM_JOINTS, joint_table, stance_angles
 from hoap3_walk.resources import urdf_path
 from hoap3_walk.sim.lockstep import RESET_GRACE, CommandBuffer, PublishSchedule, sim_health
+from hoap3_walk.sim.pacing import WallPacer
 
 BATCH = 5
 
@@ -95,6 +96,9 @@ def test_sim_health_counts_ticks_applied_held_and_dropped_and_a_fall_is_an_error
     )
     fallen = sim_health(0.006, 6, buffer, fallen=True)
     assert fallen.level is Level.ERROR and fallen.values["fallen"] == "true"
+    pacer = WallPacer(max_lag=0.5, restarts=2, lag_given_up=1.25)
+    paced = sim_health(0.006, 6, buffer, fallen=False, pacer=pacer).values
+    assert (paced["pace_restarts"], paced["pace_lag_given_up_s"]) == ("2", "1.250")
 
 
 def test_ticks_planned_for_a_time_the_robot_has_passed_are_dropped_the_rest_applied_on_their_time(buffer):

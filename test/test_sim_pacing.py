@@ -39,6 +39,7 @@ def test_short_stalls_are_made_up() -> None:
     stalls = {k: 0.04 for k in range(50, 1000, 100)}
     sim, wall, sleeps = run(pacer, 1000, 1.0, stalls)
     assert sim / wall == pytest.approx(1.0, abs=1e-9)
+    assert pacer.restarts == 0 and pacer.lag_given_up == 0.0
     assert sleeps[51] == 0.0  # straight after a stall: no sleep, catching up
     assert sleeps[99] == pytest.approx(STEP - COST)  # level again long before the next stall
 
@@ -58,6 +59,8 @@ def test_a_long_stall_starts_a_new_schedule_instead_of_a_burst() -> None:
     sim, wall, sleeps = run(pacer, 200, 1.0, {100: 2.0})
     assert sleeps[101] == pytest.approx(STEP - COST)  # paced again at once
     assert wall - sim == pytest.approx(2.0, abs=STEP)  # the 2 s are not made up
+    # and it says so: one restart, the lag it gave up (robot_sim's status)
+    assert pacer.restarts == 1 and pacer.lag_given_up == pytest.approx(wall - sim, abs=STEP)
 
 
 def test_unpaced_and_a_changed_factor() -> None:

@@ -252,6 +252,9 @@ def main(argv: list[str] | None = None) -> int:
                 "command_ticks_lost": ticks_lost(start, end),
                 "command_ticks_late": end.ticks_late - start.ticks_late,
                 "underruns": end.underruns - start.underruns,
+                # what of the realtime factor's shortfall robot_sim's pacer gave up after lags over 0.5 s
+                "pace_restarts": end.pace_restarts - start.pace_restarts,
+                "pace_lag_given_up_s": end.pace_lag_given_up - start.pace_lag_given_up,
                 "fallen": end.fallen or fallen(),
                 "truth_min_height_m": seen.get("truth_min_height_m", math.nan),
                 "truth_max_tilt_deg": seen.get("truth_max_tilt_deg", math.nan),

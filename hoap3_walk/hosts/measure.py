@@ -90,6 +90,8 @@ class Counters:
     postures_late: int = 0
     steps: int = 0
     fallen: bool = False
+    pace_restarts: int = 0  # robot_sim's pacer: schedules started afresh after a lag over its max_lag ...
+    pace_lag_given_up: float = 0.0  # ... and the wall time (s) they did not make up
 
     @classmethod
     def of(cls, sim: Mapping[str, str], interpolator: Mapping[str, str], steps: int, fallen: bool) -> Counters:
@@ -105,6 +107,8 @@ class Counters:
             postures_late=int(interpolator.get("postures_late", 0)),
             steps=steps,
             fallen=fallen or sim.get("fallen") in ("true", "True"),
+            pace_restarts=int(sim.get("pace_restarts", 0)),
+            pace_lag_given_up=float(sim.get("pace_lag_given_up_s", 0.0)),
         )
 
 

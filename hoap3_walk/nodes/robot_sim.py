@@ -158,7 +158,7 @@ class RobotSim(Node):
 
     def publish_status(self, now) -> None:
         """Once a simulated second: ticks applied from commands, held (no command queued), dropped; fallen."""
-        health = sim_health(self.sim.time, self.sim.ticks, self.loop.commands, self.sim.has_fallen())
+        health = sim_health(self.sim.time, self.sim.ticks, self.loop.commands, self.sim.has_fallen(), self.loop.pacer)
         msg = DiagnosticArray(status=[status_message(self.get_name(), health)])
         msg.header.stamp = now
         self.status_pub.publish(msg)

@@ -35,6 +35,7 @@ import numpy as np
 
 from hoap3_walk.diagnostics import Health, Level, format_value
 from hoap3_walk.model.joints import NUM_JOINTS
+from hoap3_walk.sim.pacing import WallPacer
 from hoap3_walk.throttle import LogThrottle
 
 MAX_BUFFERED_TICKS = 2000  # 2 s of commands at 1 ms; older ticks are dropped (and counted) beyond that
@@ -205,10 +206,13 @@ class PublishSchedule:
         return [name for name, period in self.periods.items() if tick % period == 0]
 
 
-def sim_health(sim_time: float, ticks: int, buffer: CommandBuffer, fallen: bool) -> Health:
+def sim_health(
+    sim_time: float, ticks: int, buffer: CommandBuffer, fallen: bool, pacer: WallPacer | None = None
+) -> Health:
     """robot_sim's status at `sim_time` (s) after `ticks` physics steps: fallen ERROR, holding the posture OK.
 
     Ticks held are those that applied no new command (nothing buffered): the robot holds its posture.
+    With `pacer`, also how often its schedule started afresh and the wall time (s) that gave up.
     """
     values = {
         "sim_time": f"{sim_time:.3f}",
@@ -220,6 +224,9 @@ def sim_health(sim_time: float, ticks: int, buffer: CommandBuffer, fallen: bool)
         "commands_queued": str(len(buffer.ticks)),
         "fallen": format_value(fallen),
     }
+    if pacer is not None:
+        values["pace_restarts"] = str(pacer.restarts)
+        values["pace_lag_given_up_s"] = f"{pacer.lag_given_up:.3f}"
     if fallen:
         return Health(Level.ERROR, "fallen", values)
     return Health(Level.OK, "running", values)

@@ -18,10 +18,15 @@ class WallPacer:
 
     Attributes:
         max_lag: largest lag (s of wall time) that is caught up by running unpaced.
+        restarts: schedules started afresh after a lag over `max_lag` (robot_sim's status: `pace_restarts`).
+        lag_given_up: s of wall time those restarts did not make up (`pace_lag_given_up_s`): what a
+            realtime factor below the one asked for lost to them.
 
     """
 
     max_lag: float = 0.5
+    restarts: int = 0
+    lag_given_up: float = 0.0
     _wall_anchor: float | None = None
     _sim_anchor: float = 0.0
     _factor: float = 0.0
@@ -43,6 +48,8 @@ class WallPacer:
             return 0.0
         ahead = (sim_time - self._sim_anchor) / factor - (wall_time - self._wall_anchor)
         if ahead < -self.max_lag:
+            self.restarts += 1
+            self.lag_given_up += -ahead
             self.rebase(sim_time, wall_time)
             return 0.0
         return max(ahead, 0.0)
