@@ -53,14 +53,22 @@ def main(argv: list[str] | None = None) -> int:
     from hoap3_walk.interfaces import convert
     from hoap3_walk.model.kinematics import RobotModel
     from hoap3_walk.nodes.convert import matrix_from_pose
+    from hoap3_walk.nodes.spinning import SPIN_TIMEOUT, make_executor
     from hoap3_walk.report.summary import base_footprint, goal_errors
     from hoap3_walk.resources import urdf_path
     from hoap3_walk_msgs.msg import DataLog, GaitState, PathFollowerStatus, PostureTarget
 
     rclpy.init()
+    # The probe shares the robot host's two cores with the graph it measures (1.8 of them busy), and rclpy's
+    # SingleThreadedExecutor costs some 0.3 ms of a core a message: only joint_targets, whose DDS times it
+    # needs (the EventsExecutor gives no message info), is taken there; the other streams on an
+    # EventsExecutor of their own node (C++ dispatch, `nodes.spinning`).
     node = Node("hosts_probe", parameter_overrides=[Parameter("use_sim_time", value=True)])
-    executor = SingleThreadedExecutor()  # the EventsExecutor gives no message info
+    executor = SingleThreadedExecutor()
     executor.add_node(node)
+    streams = Node("hosts_probe_streams")
+    events = make_executor("events", streams)
+    stop_events = threading.Event()
     lock = threading.Lock()
     flow = PostureFlow()
     seen: dict = {"sim": {}, "interp": {}, "steps": 0, "phase": "", "truth": None, "joints": None, "follower": ""}
@@ -121,20 +129,29 @@ def main(argv: list[str] | None = None) -> int:
             seen["follower"], seen["follower_reason"] = state, msg.reason
 
     node.create_subscription(PostureTarget, "joint_targets", on_posture, 200)
-    node.create_subscription(DataLog, "data_log", on_log, 200)
-    node.create_subscription(DiagnosticArray, "robot_sim/status", on_status("sim"), 10)
-    node.create_subscription(DiagnosticArray, "interpolator/status", on_status("interp"), 10)
-    node.create_subscription(GaitState, "gait/state", on_gait, 200)
-    node.create_subscription(PoseStamped, "ground_truth/robot_pose", on_truth, 20)
+    streams.create_subscription(DataLog, "data_log", on_log, 200)
+    streams.create_subscription(DiagnosticArray, "robot_sim/status", on_status("sim"), 10)
+    streams.create_subscription(DiagnosticArray, "interpolator/status", on_status("interp"), 10)
+    streams.create_subscription(GaitState, "gait/state", on_gait, 200)
+    streams.create_subscription(PoseStamped, "ground_truth/robot_pose", on_truth, 20)
     # Every message costs the probe's Python executor some 0.3 ms of a core the graph needs (1.8 of the 2
     # are busy): the tracked pose is only waited for and the joints only read at the end, so those two
-    # 100 Hz streams are listened to only then.
+    # 100 Hz streams are listened to only then (on the standard executor, which takes subscriptions made
+    # while it spins).
     tracked_sub = node.create_subscription(PoseStamped, "tracking/robot_pose", on_tracked, 20)
-    node.create_subscription(PathFollowerStatus, "path_follower/status", on_follower, 10)
+    streams.create_subscription(PathFollowerStatus, "path_follower/status", on_follower, 10)
     goal_pub = node.create_publisher(PoseStamped, "goal_pose", 10)
     cmd_pub = node.create_publisher(Twist, "cmd_vel", 10)
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
+
+    def spin_streams() -> None:  # with a timeout: rclpy 7.1.6's EventsExecutor busy-loops without one
+        while not stop_events.is_set() and rclpy.ok():
+            events.spin_once(timeout_sec=SPIN_TIMEOUT)
+
+    events.add_node(streams)  # after its subscriptions are made
+    streams_spinner = threading.Thread(target=spin_streams, daemon=True)
+    streams_spinner.start()
 
     def wait(condition, timeout: float, what: str) -> None:
         deadline = time.monotonic() + timeout
@@ -274,7 +291,11 @@ def main(argv: list[str] | None = None) -> int:
     except TimeoutError as error:
         result["error"] = str(error)
     finally:
+        stop_events.set()
+        streams_spinner.join(timeout=2.0)
+        events.shutdown(timeout_sec=2.0)
         executor.shutdown(timeout_sec=2.0)
+        streams.destroy_node()
         node.destroy_node()
         rclpy.try_shutdown()
     with open(args.json, "w") as out:
