@@ -244,19 +244,15 @@ class BalanceLoop:
         if len(self.waiting) > MAX_WAITING:
             return True
         newest_sample = self.waiting[-1][0]
-        if self.joint_history:
-            newest = self.joint_history[-1][0]
-            if newest < stamp - STAMP_TOLERANCE and newest_sample - newest <= REFERENCE_WAIT:
-                return False
-        if not self.references:
-            return True
-        newest = self.references[-1][0]
-        wanted = stamp - self.reference_delay
-        silent = newest_sample - self.reference_delay - newest > REFERENCE_WAIT
-        return newest >= wanted - STAMP_TOLERANCE or silent
+        joints_pending = bool(self.joint_history) and _pending(self.joint_history[-1][0], stamp, newest_sample)
+        delay = self.reference_delay
+        reference_pending = bool(self.references) and _pending(
+            self.references[-1][0], stamp - delay, newest_sample - delay
+        )
+        return not (joints_pending or reference_pending)
 
     def _answer(self) -> Output:
-        """A control step for each waiting sample, oldest first, as far as their references are known."""
+        """A control step for each waiting sample, oldest first, as far as their references and joints are known."""
         out = Output()
         while self.waiting and self._known(self.waiting[0][0]):
             stamp, forces = self.waiting.popleft()
@@ -312,6 +308,15 @@ def delay_problem(delay: float) -> str | None:
     if not isinstance(delay, (int, float)) or not math.isfinite(delay) or not 0.0 <= delay <= MAX_REFERENCE_DELAY:
         return f"reference_delay = {delay} s is not within [0, {MAX_REFERENCE_DELAY}]"
     return None
+
+
+def _pending(newest: float, wanted: float, latest_wanted: float) -> bool:
+    """Whether a stream whose newest message is stamped `newest` (s) is still waited for at `wanted` (s).
+
+    It is until a message stamped at or after `wanted` has come, unless it has fallen more than
+    `REFERENCE_WAIT` behind `latest_wanted`, the time the newest waiting sample wants (then it is silent).
+    """
+    return newest < wanted - STAMP_TOLERANCE and latest_wanted - newest <= REFERENCE_WAIT
 
 
 def stamp_problem(stamp: float) -> str | None:

@@ -134,10 +134,8 @@ def main(argv: list[str] | None = None) -> int:
     streams.create_subscription(DiagnosticArray, "interpolator/status", on_status("interp"), 10)
     streams.create_subscription(GaitState, "gait/state", on_gait, 200)
     streams.create_subscription(PoseStamped, "ground_truth/robot_pose", on_truth, 20)
-    # Every message costs the probe's Python executor some 0.3 ms of a core the graph needs (1.8 of the 2
-    # are busy): the tracked pose is only waited for and the joints only read at the end, so those two
-    # 100 Hz streams are listened to only then (on the standard executor, which takes subscriptions made
-    # while it spins).
+    # The tracked pose is only waited for and the joints only read at the end: those two 100 Hz streams are
+    # listened to only then (on the standard executor, which takes subscriptions made while it spins).
     tracked_sub = node.create_subscription(PoseStamped, "tracking/robot_pose", on_tracked, 20)
     streams.create_subscription(PathFollowerStatus, "path_follower/status", on_follower, 10)
     goal_pub = node.create_publisher(PoseStamped, "goal_pose", 10)
